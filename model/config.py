@@ -1,0 +1,287 @@
+"""The pipeline configuration: every word length, mode and timing parameter.
+
+One :class:`PipelineConfig` drives the golden model, the float algorithm, the
+cycle model and (in :mod:`arcshade.hdl`) the elaborated RTL. It loads from
+TOML (see ``docs/config.md`` and ``model/default.toml``); unknown keys, wrong
+types and impossible word lengths are refused with a :class:`ConfigError`
+naming the file, the key and the problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .fixed import FixedFormat, Rounding, WidthError, check_width
+
+__all__ = ["ConfigError", "Mode", "SetupFormula", "Form", "StartStep", "PipelineConfig"]
+
+#: screen coordinates are unsigned with this many integer bits (4096 pixels)
+COORD_INT_BITS = 12
+#: fraction bits of the per-edge reciprocal used to form pixel offsets
+OFFSET_RECIP_BITS = 40
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, mistyped or impossible."""
+
+
+class Mode(enum.StrEnum):
+    """Where the step coefficient comes from."""
+
+    PER_TRIANGLE = "per-triangle"  #: once per polygon, from its longest scanline (the seed)
+    PER_SCANLINE = "per-scanline"  #: once per row, from the row's own angle and length
+
+
+class SetupFormula(enum.StrEnum):
+    """How ``k = 2 (1 - cos(psi/m))`` is formed from ``x = 1 - cos psi``."""
+
+    PAPER = "paper"  #: formula (1): ``k = 2 x / m**2``
+    CORRECTED = "corrected"  #: ``k = 2 (x + x**2/6 + 2 x**3/45) / m**2``
+    EXACT = "exact"  #: float64 only: ``k = 2 (1 - cos(acos(1 - x)/m))``
+
+
+class Form(enum.StrEnum):
+    """The recurrence's arithmetic form."""
+
+    DIRECT = "direct"  #: ``N(t+1) = 2c N(t) - N(t-1)``
+    DIFFERENCE = "difference"  #: ``D(t+1) = D(t) - k N(t)``, ``N(t+1) = N(t) + D(t+1)``
+
+
+class StartStep(enum.StrEnum):
+    """How the first normal and step of an arc are formed."""
+
+    SERIES = "series"  #: second-order series in ``d phi``: the hardware's choice
+    EXACT = "exact"  #: float64 only: exact trigonometry (an error-budget reference)
+
+
+def _enum(kind, value, where):
+    try:
+        return kind(value)
+    except ValueError:
+        choices = ", ".join(repr(m.value) for m in kind)
+        raise ConfigError(f"{where}: {value!r} is not one of {choices}") from None
+
+
+@dataclass(frozen=True)
+class Formats:
+    """Word lengths.
+
+    normal_frac : fraction bits of the normals entering and leaving the
+        pipeline (signed, one integer bit: ``sfix(1, normal_frac)``).
+    guard_bits : extra fraction bits of the recurrence state, the edge state
+        and the setup cosines (``state_frac = normal_frac + guard_bits``).
+    coef_bits : significant bits of the scaled words (``k``, ``sin phi``,
+        reciprocals): mantissa plus per-triangle exponent.
+    offset_frac : fraction bits of pixel/row offsets and span lengths.
+    subpixel_bits : fraction bits of screen-space vertex coordinates.
+    rounding : rounding of every product and shift in the datapath.
+    """
+
+    normal_frac: int = 15
+    guard_bits: int = 8
+    coef_bits: int = 24
+    offset_frac: int = 8
+    subpixel_bits: int = 4
+    rounding: Rounding = Rounding.HALF_UP
+
+    @property
+    def state_frac(self) -> int:
+        return self.normal_frac + self.guard_bits
+
+    @property
+    def normal(self) -> FixedFormat:
+        return FixedFormat(True, 1, self.normal_frac)
+
+    @property
+    def state(self) -> FixedFormat:
+        return FixedFormat(True, 1, self.state_frac)
+
+    @property
+    def coord(self) -> FixedFormat:
+        return FixedFormat(True, COORD_INT_BITS, self.subpixel_bits)
+
+
+@dataclass(frozen=True)
+class Method:
+    """The algorithm's options.
+
+    mode, setup, form, start : see :class:`Mode`, :class:`SetupFormula`,
+        :class:`Form`, :class:`StartStep`.
+    lookahead : the span recurrence's loop is split into this many interleaved
+        phases (each steps ``lookahead`` pixels with coefficient ``k_p``), so
+        that the loop-carried multiply may take ``lookahead`` clock cycles.
+    subdivide_below : a triangle whose ``cos psi`` (the least pairwise cosine
+        of its vertex normals) is below this is flagged for subdivision.
+    """
+
+    mode: Mode = Mode.PER_TRIANGLE
+    setup: SetupFormula = SetupFormula.PAPER
+    form: Form = Form.DIFFERENCE
+    start: StartStep = StartStep.SERIES
+    lookahead: int = 2
+    subdivide_below: float = 0.77
+
+
+@dataclass(frozen=True)
+class Timing:
+    """The intended RTL's timing, in clock cycles (see ``docs/design.md``).
+
+    setup_cycles : one triangle's setup (iterative divider and square root).
+    row_interval : cycles between two rows leaving the row unit (its edge
+        recurrences are loop-carried).
+    row_latency : from a row leaving the row unit's issue stage to its span
+        start values being ready.
+    row_fifo : depth of the queue of span starts in front of the span unit.
+    pixel_latency : from a span's first step to its first pixel at the output.
+    """
+
+    setup_cycles: int = 40
+    row_interval: int = 2
+    row_latency: int = 16
+    row_fifo: int = 8
+    pixel_latency: int = 4
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    formats: Formats = field(default_factory=Formats)
+    method: Method = field(default_factory=Method)
+    timing: Timing = field(default_factory=Timing)
+
+    def __post_init__(self):
+        self.validate()
+
+    # ------------------------------------------------------------------
+    def validate(self, where: str = "config") -> None:
+        f, m, t = self.formats, self.method, self.timing
+        ranges = {
+            "formats.normal_frac": (f.normal_frac, 4, 28),
+            "formats.guard_bits": (f.guard_bits, 0, 24),
+            "formats.coef_bits": (f.coef_bits, 8, 30),
+            "formats.offset_frac": (f.offset_frac, 2, 16),
+            "formats.subpixel_bits": (f.subpixel_bits, 0, 8),
+            "method.lookahead": (m.lookahead, 1, 16),
+            "timing.setup_cycles": (t.setup_cycles, 1, 10_000),
+            "timing.row_interval": (t.row_interval, 1, 1000),
+            "timing.row_latency": (t.row_latency, 0, 1000),
+            "timing.row_fifo": (t.row_fifo, 1, 1024),
+            "timing.pixel_latency": (t.pixel_latency, 0, 1000),
+        }
+        for key, (v, lo, hi) in ranges.items():
+            if not lo <= v <= hi:
+                raise ConfigError(f"{where}: {key} = {v} is outside [{lo}, {hi}]")
+        if m.lookahead & (m.lookahead - 1):
+            raise ConfigError(f"{where}: method.lookahead = {m.lookahead} must be a power of two")
+        if f.offset_frac < f.subpixel_bits:
+            raise ConfigError(
+                f"{where}: formats.offset_frac = {f.offset_frac} must be at least "
+                f"formats.subpixel_bits = {f.subpixel_bits} (row offsets are exact)"
+            )
+        if not 0.0 < m.subdivide_below <= 1.0:
+            raise ConfigError(
+                f"{where}: method.subdivide_below = {m.subdivide_below} must be in (0, 1]"
+            )
+        for key, fx in (("method.setup", m.setup), ("method.start", m.start)):
+            if fx.value == "exact":
+                raise ConfigError(
+                    f"{where}: {key} = 'exact' is a float64 reference, not a hardware option"
+                )
+        fs = f.state_frac
+        try:
+            # magnitudes (sign excluded) of the widest intermediate of each stage
+            check_width(2 * (fs + 1) + 2, f"{where}: a dot product of state words (state_frac {fs})")
+            check_width(f.coef_bits + fs + 3, f"{where}: k * N in the recurrence")
+            check_width(2 * f.coef_bits + 2, f"{where}: a scaled-word product or square root")
+            check_width((fs + 3) + (fs + 2), f"{where}: 2c * N in the direct form")
+            check_width(
+                f.offset_frac + 2 + fs + 2, f"{where}: offset * step in the span start"
+            )
+            coord = COORD_INT_BITS + f.subpixel_bits
+            check_width(2 * coord + 2, f"{where}: an edge function")
+            check_width(coord + 4 + OFFSET_RECIP_BITS, f"{where}: offset * reciprocal")
+            if fs + 2 > 30:
+                raise WidthError(
+                    f"{where}: state_frac = normal_frac + guard_bits = {fs} exceeds 28, "
+                    "so squares of state words overflow int64"
+                )
+        except WidthError as e:
+            raise ConfigError(str(e)) from None
+
+    # ------------------------------------------------------------------
+    def replace(self, **sections) -> PipelineConfig:
+        """A copy with fields replaced: ``cfg.replace(formats={'guard_bits': 4})``."""
+        new = {}
+        for name, changes in sections.items():
+            new[name] = dataclasses.replace(getattr(self, name), **changes)
+        return dataclasses.replace(self, **new)
+
+    def to_dict(self) -> dict:
+        out = {}
+        for sec in dataclasses.fields(self):
+            obj = getattr(self, sec.name)
+            out[sec.name] = {
+                f.name: (v.value if isinstance(v, enum.Enum) else v)
+                for f in dataclasses.fields(obj)
+                for v in [getattr(obj, f.name)]
+            }
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "config") -> PipelineConfig:
+        sections = {}
+        kinds = {"formats": Formats, "method": Method, "timing": Timing}
+        for name, value in data.items():
+            if name not in kinds:
+                raise ConfigError(
+                    f"{where}: unknown section [{name}] (expected one of {', '.join(kinds)})"
+                )
+            if not isinstance(value, dict):
+                raise ConfigError(f"{where}: [{name}] must be a table")
+            sections[name] = _section(kinds[name], value, f"{where}: {name}")
+        try:
+            return cls(**sections)
+        except ConfigError as e:
+            raise ConfigError(str(e).replace("config:", f"{where}:", 1)) from None
+
+    @classmethod
+    def load(cls, path: str | Path) -> PipelineConfig:
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as e:
+            raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{path}: not valid TOML ({e})") from None
+        cfg = cls.from_dict(data, str(path))
+        cfg.validate(str(path))
+        return cfg
+
+
+def _section(kind, table: dict, where: str):
+    known = {f.name: f for f in dataclasses.fields(kind)}
+    values = {}
+    for key, v in table.items():
+        if key not in known:
+            raise ConfigError(
+                f"{where}.{key}: unknown key (expected one of {', '.join(known)})"
+            )
+        default = known[key].default
+        if isinstance(default, enum.Enum):
+            if not isinstance(v, str):
+                raise ConfigError(f"{where}.{key}: expected a string, got {type(v).__name__}")
+            values[key] = _enum(type(default), v, f"{where}.{key}")
+        elif isinstance(default, float):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"{where}.{key}: expected a number, got {type(v).__name__}")
+            values[key] = float(v)
+        else:
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ConfigError(f"{where}.{key}: expected an integer, got {type(v).__name__}")
+            values[key] = v
+    return kind(**values)

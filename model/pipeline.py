@@ -1,0 +1,116 @@
+"""The pipeline's data flow, written once for the float64 algorithm and the
+fixed-point golden model.
+
+Stages (see ``docs/design.md`` for the hardware behind each):
+
+1. **Triangle setup** -- per edge: the arc from its top to its bottom vertex
+   normal, its coefficient from its length in rows, its start values at the
+   first row centre. Per triangle (``per-triangle`` mode): the longest
+   scanline's cosine and length, hence the polygon's coefficient.
+2. **Edge stepping** -- each edge's arc, one value per row.
+3. **Span start** -- per row: the arc from the left edge's normal towards the
+   right edge's, its first pixel's normal and first step; in ``per-scanline``
+   mode also the row's own coefficient.
+
+An arc shorter than one step (an edge spanning less than one row, a span
+narrower than one pixel) holds at most one sample. Its step is clamped to the
+whole arc and its start offset rescaled to match (``short_offset`` and ``clamp_step``), so the
+coefficient never exceeds that of the arc's own angle.
+4. **Span recurrence** -- one value per pixel, from the first covered pixel
+   (which may be off screen to the left) to the last visible one.
+
+:func:`interpolate` drives the stages; an *arith* object supplies each
+stage's arithmetic: :class:`~arcshade.model.algorithm.FloatArith` (float64,
+the algorithm itself) or :class:`~arcshade.model.golden.FixedArith` (the
+bit-true integers of the RTL). Both keep the same structure, so the
+quantisation error they differ by is the hardware's alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Method, Mode
+from .geometry import EDGE_ENDS, Frame
+from .recurrence import run_arcs
+
+__all__ = ["Interpolated", "interpolate"]
+
+
+@dataclass(frozen=True)
+class Interpolated:
+    """Result of :func:`interpolate`.
+
+    values : (P, 3) normals at the visible pixels, stream order (float64 or
+        int64 state words, by the arith used)
+    row, x, step : (P,) int64 each pixel's row, column and index along its span
+    subdivide : (T,) bool triangles whose ``cos psi`` is below the threshold
+    cos_psi : (T,) float64 the least pairwise cosine of each triangle's normals
+    """
+
+    values: np.ndarray
+    row: np.ndarray
+    x: np.ndarray
+    step: np.ndarray
+    subdivide: np.ndarray
+    cos_psi: np.ndarray
+
+
+def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
+    """Run the pipeline's stages on a prepared frame with one arithmetic."""
+    t = frame.triangles
+    n = arith.normals(frame)  # (T, 3, 3)
+
+    # -- 1. triangle setup -------------------------------------------------
+    cos_pairs = np.stack(
+        [arith.cos_to_float(arith.dot(n[:, a], n[:, b])) for a, b in ((0, 1), (1, 2), (0, 2))],
+        axis=1,
+    )
+    cos_psi = cos_pairs.min(axis=1) if t else np.zeros(0)
+    subdivide = cos_psi < method.subdivide_below
+
+    na = n[:, EDGE_ENDS[:, 0]].reshape(3 * t, 3)
+    nb = n[:, EDGE_ENDS[:, 1]].reshape(3 * t, 3)
+    inv_e = arith.edge_inverse_length(frame)  # per flat edge
+    d_e = arith.short_offset(arith.edge_start_offset(frame), inv_e)
+    k_e = arith.arc_coefficient(arith.dot(na, nb), arith.clamp_step(inv_e), method)
+    n0_e, d1_e = arith.arc_start(na, nb, d_e, k_e, method)
+    c1_e, cp_e = arith.recurrence_coefficients(k_e, method)
+
+    # -- 2. edge stepping --------------------------------------------------
+    rows_e = frame.edge_rows.reshape(-1)
+    edge_vals = run_arcs(rows_e, n0_e, d1_e, method.form, c1_e, cp_e, method.lookahead, arith.ops)
+    edge_off = np.cumsum(rows_e) - rows_e
+
+    # -- 3. span start -----------------------------------------------------
+    steps = frame.steps
+    live = steps > 0
+    rows = np.flatnonzero(live)
+    tri = frame.raster.tri[rows]
+    el = tri * 3 + frame.left[rows]
+    er = tri * 3 + frame.right[rows]
+    nl = edge_vals[edge_off[el] + frame.left_row[rows]]
+    nr = edge_vals[edge_off[er] + frame.right_row[rows]]
+    d_l, d_r = arith.row_offsets(frame, rows)
+    c_row = arith.dot(nl, nr)
+    if method.mode is Mode.PER_TRIANGLE:
+        x3, inv_m = arith.longest_scanline(frame, n)
+        k_s = arith.arc_coefficient_from_x(x3, arith.clamp_step(inv_m), method)[tri]
+        d_s = arith.short_offset(d_l, inv_m[tri])
+    else:
+        inv_m = arith.span_inverse_length(frame, rows, d_l, d_r)
+        k_s = arith.arc_coefficient(c_row, arith.clamp_step(inv_m), method)
+        d_s = arith.short_offset(d_l, inv_m)
+    n0_s, d1_s = arith.arc_start(nl, nr, d_s, k_s, method, c=c_row)
+    c1_s, cp_s = arith.recurrence_coefficients(k_s, method)
+
+    # -- 4. span recurrence ------------------------------------------------
+    span_vals = run_arcs(steps[rows], n0_s, d1_s, method.form, c1_s, cp_s, method.lookahead,
+                         arith.ops)
+    span_off = np.zeros(steps.size, dtype=np.int64)
+    span_off[rows] = np.cumsum(steps[rows]) - steps[rows]
+    row, x, step = frame.pixel_rows()
+    values = span_vals[span_off[row] + step]
+    return Interpolated(values, row, x, step, subdivide, cos_psi)

@@ -1,0 +1,88 @@
+"""float64 references at the pipeline's pixel centres.
+
+* :func:`ideal_equal_angle` -- equal-angle interpolation: slerp along the two
+  edges to the row's centre line, then slerp along the row to the pixel
+  centre, with the same edges and pixel centres as the pipeline.
+* :func:`classic_phong` -- linear (barycentric) interpolation of the vertex
+  normals at the pixel centre, normalised.
+* :func:`angle_deg` -- the angle between two vector fields, stable near 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import EDGE_ENDS, Frame
+
+__all__ = ["slerp", "ideal_equal_angle", "classic_phong", "angle_deg"]
+
+
+def slerp(a, b, w):
+    """Spherical interpolation of unit vectors.
+
+    a, b : (N, 3) float64 unit vectors; w : (N,) float64 parameters.
+    Returns (N, 3). Below an angle of 1e-6 rad normalised linear
+    interpolation is used: it differs from slerp by less than ``psi**3 / 24``.
+    """
+    c = np.clip(np.einsum("ij,ij->i", a, b), -1.0, 1.0)
+    psi = np.arccos(c)
+    s = np.sin(psi)
+    small = psi < 1e-6
+    ss = np.where(small, 1.0, s)
+    wa = np.where(small, 1.0 - w, np.sin((1.0 - w) * psi) / ss)
+    wb = np.where(small, w, np.sin(w * psi) / ss)
+    out = wa[:, None] * a + wb[:, None] * b
+    return np.where(small[:, None], out / np.linalg.norm(out, axis=1, keepdims=True), out)
+
+
+def _edge_normals(frame: Frame, row, edge):
+    """Slerped normal where each pixel's row centre meets ``edge``, and the
+    crossing's x (pixels)."""
+    r = frame.raster
+    tri = r.tri[row]
+    v = frame.verts[tri]
+    top, bot = EDGE_ENDS[edge, 0], EDGE_ENDS[edge, 1]
+    ti = np.arange(tri.size)
+    a = v[ti, top].astype(np.float64)
+    b = v[ti, bot].astype(np.float64)
+    py = (r.y[row] + 0.5) * frame.one
+    dy = b[:, 1] - a[:, 1]
+    w = np.where(dy > 0, (py - a[:, 1]) / np.where(dy > 0, dy, 1.0), 0.0)
+    xc = (a[:, 0] + w * (b[:, 0] - a[:, 0])) / frame.one
+    n = frame.normals[tri]
+    return slerp(n[ti, top], n[ti, bot], w), xc
+
+
+def ideal_equal_angle(frame: Frame, row, x):
+    """Ideal equal-angle normals at pixels ``(row, x)`` (stream order)."""
+    nl, xl = _edge_normals(frame, row, frame.left[row])
+    nr, xr = _edge_normals(frame, row, frame.right[row])
+    span = xr - xl
+    u = np.where(span > 0, (x + 0.5 - xl) / np.where(span > 0, span, 1.0), 0.0)
+    return slerp(nl, nr, u)
+
+
+def classic_phong(frame: Frame, row, x):
+    """Normalised barycentric interpolation at pixels ``(row, x)``."""
+    r = frame.raster
+    tri = r.tri[row]
+    v = frame.verts[tri].astype(np.float64) / frame.one
+    px = x + 0.5
+    py = r.y[row] + 0.5
+
+    def e(i, j):
+        a, b = v[:, i], v[:, j]
+        return (b[:, 0] - a[:, 0]) * (py - a[:, 1]) - (b[:, 1] - a[:, 1]) * (px - a[:, 0])
+
+    l0, l1, l2 = e(1, 2), e(2, 0), e(0, 1)
+    area = l0 + l1 + l2
+    n = frame.normals[tri]
+    out = (l0[:, None] * n[:, 0] + l1[:, None] * n[:, 1] + l2[:, None] * n[:, 2]) / area[:, None]
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def angle_deg(a, b):
+    """Angle in degrees between rows of ``a`` and ``b`` (any lengths)."""
+    cr = np.linalg.norm(np.cross(a, b), axis=1)
+    dt = np.einsum("ij,ij->i", a, b)
+    return np.degrees(np.arctan2(cr, dt))
