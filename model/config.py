@@ -130,7 +130,9 @@ class Method:
 class Timing:
     """The intended RTL's timing, in clock cycles (see ``docs/design.md``).
 
-    setup_cycles : one triangle's setup (iterative divider and square root).
+    setup_cycles : latency of one triangle's setup (divider, square root).
+    setup_interval : cycles between two triangles entering setup.
+    setup_queue : triangles in setup or set up and waiting for the row unit.
     row_interval : cycles between two rows leaving the row unit (its edge
         recurrences are loop-carried).
     row_latency : from a row leaving the row unit's issue stage to its span
@@ -140,9 +142,11 @@ class Timing:
     """
 
     setup_cycles: int = 40
+    setup_interval: int = 8
+    setup_queue: int = 4
     row_interval: int = 2
     row_latency: int = 16
-    row_fifo: int = 8
+    row_fifo: int = 16
     pixel_latency: int = 4
 
 
@@ -166,6 +170,8 @@ class PipelineConfig:
             "formats.subpixel_bits": (f.subpixel_bits, 0, 8),
             "method.lookahead": (m.lookahead, 1, 16),
             "timing.setup_cycles": (t.setup_cycles, 1, 10_000),
+            "timing.setup_interval": (t.setup_interval, 1, 10_000),
+            "timing.setup_queue": (t.setup_queue, 1, 1024),
             "timing.row_interval": (t.row_interval, 1, 1000),
             "timing.row_latency": (t.row_latency, 0, 1000),
             "timing.row_fifo": (t.row_fifo, 1, 1024),

@@ -1,0 +1,126 @@
+"""The cycle model: the exact clock count of the intended RTL for a stream.
+
+The machine (``docs/design.md`` draws it) has three units joined by queues,
+and the model replays their hand-offs with ``o.ready`` held high:
+
+* **setup** -- a pipeline: it accepts a triangle every ``setup_interval``
+  cycles and has its coefficients ready ``setup_cycles`` after accepting it.
+  At most ``setup_queue`` triangles are in it or waiting for the row unit,
+  so a triangle is accepted only when the row unit has taken the one
+  ``setup_queue`` places ahead (setup of later triangles overlaps the rows of
+  earlier ones).
+* **row unit** -- takes a set-up triangle when it has issued every row of the
+  previous one, then issues one row every ``row_interval`` cycles: every row
+  the triangle's edges walk, including rows above the screen or with no
+  visible pixel (those issue but are not queued). A row with visible pixels
+  waits for a free entry of the ``row_fifo``-deep span-start queue; its start
+  values are ready ``row_latency`` cycles after issue.
+* **span unit** -- pops a row when its start values are ready and the
+  previous span has finished, and steps one pixel per cycle from the first
+  covered pixel (pixels off screen to the left are stepped, not output) to
+  the last visible one. A pixel leaves ``pixel_latency`` cycles after its step.
+
+A row's queue entry is freed when the span unit pops it. The first triangle
+is accepted at cycle 0; the count is the cycle after the last output pixel
+(or after the row unit's last issue, for a stream without pixels).
+
+The replay is a loop over rows (not pixels): a few microseconds per row.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Timing
+from .geometry import Frame
+
+__all__ = ["CycleReport", "cycle_model"]
+
+
+@dataclass(frozen=True)
+class CycleReport:
+    """Predicted timing of a stream.
+
+    total : clock cycles from accepting the first triangle to the cycle after
+        the last output pixel
+    pixels : visible pixels output
+    span_busy : cycles the span unit steps (visible plus off-screen pixels)
+    hidden_steps : off-screen pixels stepped
+    rows_issued : rows the row unit issues
+    pixel_cycle : (P,) int64 the cycle each visible pixel leaves, stream order
+    """
+
+    total: int
+    pixels: int
+    span_busy: int
+    hidden_steps: int
+    rows_issued: int
+    pixel_cycle: np.ndarray
+
+    @property
+    def per_pixel(self) -> float:
+        return self.total / self.pixels if self.pixels else float("nan")
+
+    def to_dict(self) -> dict:
+        return {
+            "total": self.total,
+            "pixels": self.pixels,
+            "per_pixel": round(self.per_pixel, 6) if self.pixels else None,
+            "span_busy": self.span_busy,
+            "span_idle": self.total - self.span_busy,
+            "hidden_steps": self.hidden_steps,
+            "rows_issued": self.rows_issued,
+        }
+
+
+def cycle_model(frame: Frame, timing: Timing) -> CycleReport:
+    """Replay the RTL's schedule for ``frame``'s triangle stream."""
+    ls, si, sq = timing.setup_cycles, timing.setup_interval, timing.setup_queue
+    ir, lr = timing.row_interval, timing.row_latency
+    depth, lp = timing.row_fifo, timing.pixel_latency
+    r = frame.raster
+    steps = frame.steps.tolist()
+    nrows = r.rows_per_tri.tolist()
+    span_start = [0] * len(steps)  # per row; rows without pixels keep 0
+    popped: list[int] = []  # span start time of each queued row, queue order
+
+    taken: list[int] = []  # the cycle the row unit took each triangle
+    setup_begin = -si
+    row_end = 0
+    span_free = 0
+    row = 0
+    for i, n in enumerate(nrows):
+        setup_begin += si
+        if i >= sq:
+            setup_begin = max(setup_begin, taken[i - sq])
+        row_start = max(setup_begin + ls, row_end)
+        taken.append(row_start)
+        issue = row_start - ir
+        for _ in range(n):
+            issue += ir
+            s = steps[row]
+            if s:
+                q = len(popped)
+                if q >= depth:
+                    issue = max(issue, popped[q - depth])
+                begin = max(issue + lr, span_free)
+                span_free = begin + s
+                popped.append(begin)
+                span_start[row] = begin
+            row += 1
+        row_end = issue + ir if n else row_start + 1
+
+    prow, _, pstep = frame.pixel_rows()
+    pixel_cycle = np.asarray(span_start, dtype=np.int64)[prow] + pstep + lp
+    total = int(pixel_cycle.max()) + 1 if pixel_cycle.size else row_end
+    busy = int(frame.steps.sum())
+    return CycleReport(
+        total=max(total, 0),
+        pixels=int(pixel_cycle.size),
+        span_busy=busy,
+        hidden_steps=busy - int(pixel_cycle.size),
+        rows_issued=int(sum(nrows)),
+        pixel_cycle=pixel_cycle,
+    )

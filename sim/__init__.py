@@ -1,0 +1,1 @@
+"""Simulator drivers, co-simulation, reports and the ``arcshade`` command."""

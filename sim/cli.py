@@ -1,0 +1,109 @@
+"""The ``arcshade`` command.
+
+``arcshade run`` renders the built-in default scene (or ``--triangles FILE``)
+through the golden model and writes the run's files; ``arcshade bounds``
+reproduces the seed paper's analytic curves. Bad input gets one line naming
+the file, the place and the problem, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from arcshade import __version__
+from arcshade.model.config import ConfigError, PipelineConfig
+from arcshade.model.scenes import InputError, default_scene, load_triangles
+
+EXIT_BAD_INPUT = 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="arcshade",
+        description="Spherical-angular normal interpolation in fixed point: golden model, "
+        "error budget and cycle counts.",
+    )
+    p.add_argument("--version", action="version", version=f"arcshade {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run a triangle stream through the pipeline")
+    run.add_argument("--triangles", metavar="FILE.json", type=Path,
+                     help="screen-space triangles (default: the built-in sphere scene)")
+    run.add_argument("--config", metavar="FILE.toml", type=Path,
+                     help="pipeline configuration (default: the built-in one)")
+    run.add_argument("--out", metavar="DIR", type=Path, default=Path("out"),
+                     help="output folder (default: out/)")
+    run.add_argument("--sim", choices=["golden"], default="golden",
+                     help="simulator (default: golden, the bit-accurate numpy model)")
+    run.add_argument("--size", type=int, default=256, metavar="N",
+                     help="default scene only: N x N pixels (default 256)")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
+
+    bounds = sub.add_parser("bounds", help="plot the seed paper's error bounds")
+    bounds.add_argument("--out", metavar="DIR", type=Path, default=Path("out/bounds"))
+
+    cfg = sub.add_parser("config", help="print the default configuration as TOML")
+    cfg.set_defaults()
+    return p
+
+
+def _cmd_run(args) -> int:
+    from .run import Progress, simulate, summary_lines, write_run
+
+    cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
+    if args.triangles:
+        scene = load_triangles(args.triangles)
+    else:
+        if not 8 <= args.size <= 4096:
+            raise InputError(f"--size: {args.size} is outside [8, 4096]")
+        scene = default_scene(args.size)
+    progress = Progress(args.quiet)
+    res = simulate(scene, cfg, progress)
+    report = write_run(res, args.out, progress)
+    if not args.quiet:
+        for line in summary_lines(report):
+            print(line)
+        print(f"wrote {args.out}/: report.json shaded.png reference.png error.png pixels.npz")
+    return 0
+
+
+def _cmd_bounds(args) -> int:
+    from arcshade.model.bounds import paper_figures
+
+    from .outputs import staged_output, write_json
+
+    with staged_output(args.out) as stage:
+        numbers = paper_figures(stage)
+        write_json(stage / "bounds.json", numbers)
+    for k, v in numbers.items():
+        print(f"{k:<40} {v:.6g}")
+    print(f"wrote {args.out}/")
+    return 0
+
+
+def _cmd_config(args) -> int:
+    from importlib.resources import files
+
+    sys.stdout.write(files("arcshade.model").joinpath("default.toml").read_text())
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    command = args.command or "run"
+    if args.command is None:
+        args = _parser().parse_args(["run", *(argv or sys.argv[1:])])
+    try:
+        return {"run": _cmd_run, "bounds": _cmd_bounds, "config": _cmd_config}[command](args)
+    except (InputError, ConfigError) as e:
+        print(f"arcshade: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as e:
+        print(f"arcshade: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+"""Writing a run's files: all or nothing.
+
+Every file of a run is first written into a private staging folder beside the
+output folder; only when all of them exist are they moved into place, each by
+an atomic rename. A failed or interrupted run therefore leaves no partial
+file and never replaces a previous good result with a broken one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["staged_output", "write_json", "write_npz", "write_image", "write_heatmap"]
+
+
+@contextmanager
+def staged_output(out_dir: str | Path):
+    """Yield a staging folder; on success move its files into ``out_dir``."""
+    out = Path(out_dir)
+    parent = out.resolve().parent
+    parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    try:
+        yield stage
+        out.mkdir(parents=True, exist_ok=True)
+        for f in sorted(stage.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+
+
+def write_npz(path: Path, **arrays) -> None:
+    # np.savez adds ".npz" to names without it; write through a file object
+    with open(path, "wb") as f:
+        np.savez_compressed(f, **arrays)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def write_image(path: Path, image: np.ndarray) -> None:
+    """An 8-bit grey ``(H, W)`` or colour ``(H, W, 3)`` image as PNG."""
+    plt = _plt()
+    img = np.asarray(image)
+    if img.ndim == 2:
+        plt.imsave(path, img, cmap="gray", vmin=0, vmax=255, format="png")
+    else:
+        plt.imsave(path, img.astype(np.uint8), format="png")
+
+
+def write_heatmap(path: Path, field: np.ndarray, title: str, label: str) -> None:
+    """A heat map of ``(H, W)`` values (NaN = not covered) with a colour bar."""
+    plt = _plt()
+    h, w = field.shape
+    fig, ax = plt.subplots(figsize=(6.4, 6.4 * h / w + 0.6), dpi=100)
+    masked = np.ma.masked_invalid(field)
+    im = ax.imshow(masked, cmap="inferno", interpolation="nearest")
+    ax.set_facecolor("#203040")
+    ax.set_title(title)
+    ax.set_xlabel("x (pixels)")
+    ax.set_ylabel("y (pixels)")
+    fig.colorbar(im, ax=ax, label=label, shrink=0.85)
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+    plt.close(fig)
