@@ -52,8 +52,14 @@ class FloatArith:
         return np.einsum("...i,...i->...", a, b)
 
     @staticmethod
-    def cos_to_float(c):
-        return c
+    def chord_x(a, b):
+        """``1 - cos psi`` as half the squared chord ``|b - a|**2 / 2``."""
+        d = b - a
+        return 0.5 * np.einsum("...i,...i->...", d, d)
+
+    @staticmethod
+    def x_to_float(x):
+        return x
 
     # -- lengths and offsets ------------------------------------------------
     @staticmethod
@@ -102,7 +108,7 @@ class FloatArith:
         else:
             nc = n[:, 0] + w[:, None] * (n[:, 2] - n[:, 0])  # nlerp: normalised below
             nc = nc / np.linalg.norm(nc, axis=1, keepdims=True)
-        x3 = 1.0 - self.dot(n[:, 1], nc)
+        x3 = self.chord_x(n[:, 1], nc)
         cross = np.abs(
             (v[:, 1, 0] - v[:, 0, 0]) * dy02 - dy01 * (v[:, 2, 0] - v[:, 0, 0])
         ).astype(np.float64)
@@ -110,10 +116,8 @@ class FloatArith:
         return x3, inv_m
 
     # -- coefficients -------------------------------------------------------
-    def arc_coefficient(self, c, inv_len, method: Method):
-        return self.arc_coefficient_from_x(1.0 - c, inv_len, method)
-
-    def arc_coefficient_from_x(self, x, inv_len, method: Method):
+    def arc_coefficient(self, x, inv_len, method: Method):
+        """``k`` of arcs of ``x = 1 - cos psi`` and ``1/length`` steps."""
         if self.exact_setup:
             psi = np.arccos(np.clip(1.0 - x, -1.0, 1.0))
             return 2.0 * (1.0 - np.cos(psi * inv_len))

@@ -66,8 +66,19 @@ def _enum(kind, value, where):
         raise ConfigError(f"{where}: {value!r} is not one of {choices}") from None
 
 
+class _Coerced:
+    """Accept enum fields as their string values (``Method(mode="per-scanline")``)."""
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            default = f.default
+            value = getattr(self, f.name)
+            if isinstance(default, enum.Enum) and not isinstance(value, type(default)):
+                object.__setattr__(self, f.name, _enum(type(default), value, f.name))
+
+
 @dataclass(frozen=True)
-class Formats:
+class Formats(_Coerced):
     """Word lengths.
 
     normal_frac : fraction bits of the normals entering and leaving the
@@ -84,7 +95,7 @@ class Formats:
     normal_frac: int = 15
     guard_bits: int = 8
     coef_bits: int = 24
-    offset_frac: int = 8
+    offset_frac: int = 12
     subpixel_bits: int = 4
     rounding: Rounding = Rounding.HALF_UP
 
@@ -106,7 +117,7 @@ class Formats:
 
 
 @dataclass(frozen=True)
-class Method:
+class Method(_Coerced):
     """The algorithm's options.
 
     mode, setup, form, start : see :class:`Mode`, :class:`SetupFormula`,
@@ -197,9 +208,14 @@ class PipelineConfig:
                     f"{where}: {key} = 'exact' is a float64 reference, not a hardware option"
                 )
         fs = f.state_frac
+        if fs > 28:
+            raise ConfigError(
+                f"{where}: formats.normal_frac + formats.guard_bits = {fs} (state_frac) "
+                "exceeds 28, so squares of state words overflow int64"
+            )
         try:
             # magnitudes (sign excluded) of the widest intermediate of each stage
-            check_width(2 * (fs + 1) + 2, f"{where}: a dot product of state words (state_frac {fs})")
+            check_width(2 * (fs + 1) + 2, f"{where}: a dot product of state words ({fs} bits)")
             check_width(f.coef_bits + fs + 3, f"{where}: k * N in the recurrence")
             check_width(2 * f.coef_bits + 2, f"{where}: a scaled-word product or square root")
             check_width((fs + 3) + (fs + 2), f"{where}: 2c * N in the direct form")
@@ -209,11 +225,6 @@ class PipelineConfig:
             coord = COORD_INT_BITS + f.subpixel_bits
             check_width(2 * coord + 2, f"{where}: an edge function")
             check_width(coord + 4 + OFFSET_RECIP_BITS, f"{where}: offset * reciprocal")
-            if fs + 2 > 30:
-                raise WidthError(
-                    f"{where}: state_frac = normal_frac + guard_bits = {fs} exceeds 28, "
-                    "so squares of state words overflow int64"
-                )
         except WidthError as e:
             raise ConfigError(str(e)) from None
 

@@ -115,7 +115,8 @@ def bit_length(v) -> np.ndarray:
     """
     v = np.asarray(v, dtype=np.int64)
     _, e = np.frexp(v.astype(np.float64))
-    e = e.astype(np.int64)
+    # float(v) may round up to 2**63 for v near the top: no int64 has 64 bits
+    e = np.minimum(e.astype(np.int64), 63)
     e = np.where((e > 0) & ((v >> np.clip(e - 1, 0, 62)) == 0), e - 1, e)
     e = np.where((e < 63) & ((v >> np.clip(e, 0, 62)) != 0), e + 1, e)
     return np.where(v == 0, 0, e)
@@ -177,6 +178,8 @@ class FixedFormat:
         v = np.asarray(v, dtype=np.int64)
         if overflow is Overflow.SATURATE:
             return np.clip(v, self.min_int, self.max_int)
+        if self.width >= 64:
+            return v  # int64 is itself the 64-bit two's-complement word
         mask = (1 << self.width) - 1
         w = v & mask
         if self.signed:
@@ -196,15 +199,20 @@ class FixedFormat:
     ) -> np.ndarray:
         """Float array to integers of this format."""
         y = np.asarray(x, dtype=np.float64) * 2.0**self.frac_bits
+        fl = np.floor(y)
         if rounding is Rounding.TRUNCATE:
-            q = np.floor(y)
+            q = fl
         elif rounding is Rounding.HALF_UP:
-            q = np.floor(y + 0.5)
+            q = fl + (y - fl >= 0.5)  # y - floor(y) is exact; y + 0.5 may round
         else:
             q = np.rint(y)  # IEEE round-half-even
-        # clip in float first so that the int64 conversion is defined
-        q = np.clip(q, -(2.0**62), 2.0**62)
-        return self.fit(q.astype(np.int64), overflow)
+        # 2**63 - 1024 is the largest float64 below 2**63: beyond it (and at
+        # the other end) convert through the int64 limits, exactly
+        big = 2.0**63 - 1024
+        out = np.clip(q, -big, big).astype(np.int64)
+        out = np.where(q > big, np.iinfo(np.int64).max, out)
+        out = np.where(q < -big, np.iinfo(np.int64).min, out)
+        return self.fit(out, overflow)
 
     def to_float(self, v) -> np.ndarray:
         return np.asarray(v, dtype=np.float64) * self.lsb

@@ -106,7 +106,8 @@ class Frame:
         sv = verts[ti, order]
         sn = normals[ti, order]
         x, y = sv[..., 0], sv[..., 1]
-        cross = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])
+        dx01, dy01 = x[:, 1] - x[:, 0], y[:, 1] - y[:, 0]
+        cross = dx01 * (y[:, 2] - y[:, 0]) - dy01 * (x[:, 2] - x[:, 0])
         long_left = cross > 0
 
         top, bot = EDGE_ENDS[:, 0], EDGE_ENDS[:, 1]

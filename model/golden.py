@@ -64,8 +64,14 @@ class FixedArith:
         # three exact products, one adder tree, one rounding
         return shift_round(np.einsum("...i,...i->...", a, b), self.fs, self.rnd)
 
-    def cos_to_float(self, c):
-        return c / float(self.one_s)
+    def chord_x(self, a, b):
+        """``1 - cos psi = |b - a|**2 / 2``: three subtractors, squares, one
+        adder tree, one rounding (the halving is in the shift)."""
+        d = b - a
+        return shift_round(np.einsum("...i,...i->...", d, d), self.fs + 1, self.rnd)
+
+    def x_to_float(self, x):
+        return x / float(self.one_s)
 
     def scaled(self, v, scale):
         return Scaled.from_int(v, scale, self.bits)
@@ -115,19 +121,18 @@ class FixedArith:
         w = self.scaled(dy01, 0).div(self.scaled(dy02, 0))
         w = Scaled(w.mant[:, None], w.exp[:, None], self.bits)
         nc = n[:, 0] + w.scale_fixed(n[:, 2] - n[:, 0], self.rnd)
-        # normalise the linear interpolation: cos psi3 = N1.nc / |nc|
+        # normalise the linear interpolation by the reciprocal square root
         inv_norm = self.scaled(np.einsum("ij,ij->i", nc, nc), -2 * self.fs).recip().sqrt()
-        cos3 = inv_norm.scale_fixed(self.dot(n[:, 1], nc), self.rnd)
+        nc = Scaled(inv_norm.mant[:, None], inv_norm.exp[:, None], self.bits).scale_fixed(
+            nc, self.rnd)
         cross = np.abs((v[:, 1, 0] - v[:, 0, 0]) * dy02 - dy01 * (v[:, 2, 0] - v[:, 0, 0]))
         inv_m = self.scaled(frame.one * dy02, 0).div(self.scaled(cross, 0))
-        return self.one_s - cos3, inv_m
+        return self.chord_x(n[:, 1], nc), inv_m
 
     # -- coefficients -------------------------------------------------------
-    def arc_coefficient(self, c, inv_len, method: Method):
-        return self.arc_coefficient_from_x(self.one_s - c, inv_len, method)
-
-    def arc_coefficient_from_x(self, x, inv_len, method: Method):
-        x = np.maximum(x, 0)  # |N|^2 may exceed 1 by an LSB after rounding
+    def arc_coefficient(self, x, inv_len, method: Method):
+        """``k`` (a Scaled word) of arcs of ``x = 1 - cos psi`` (state
+        format) and ``1/length`` steps."""
         if method.setup is SetupFormula.CORRECTED:
             # x + x^2/6 + 2x^3/45 by Horner: x (1 + x (1/6 + x 2/45))
             t = self.mul(x, self.c45) + self.c6

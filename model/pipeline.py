@@ -3,6 +3,10 @@ fixed-point golden model.
 
 Stages (see ``docs/design.md`` for the hardware behind each):
 
+Every ``1 - cos psi`` is formed as half the squared chord, ``|Nb - Na|**2 / 2``:
+equal to ``1 - Na.Nb`` for unit vectors, but insensitive to the few-LSB length
+errors of recurrence outputs, which would swamp ``1 - Na.Nb`` at small angles.
+
 1. **Triangle setup** -- per edge: the arc from its top to its bottom vertex
    normal, its coefficient from its length in rows, its start values at the
    first row centre. Per triangle (``per-triangle`` mode): the longest
@@ -64,10 +68,9 @@ def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
     n = arith.normals(frame)  # (T, 3, 3)
 
     # -- 1. triangle setup -------------------------------------------------
-    cos_pairs = np.stack(
-        [arith.cos_to_float(arith.dot(n[:, a], n[:, b])) for a, b in ((0, 1), (1, 2), (0, 2))],
-        axis=1,
-    )
+    pairs = ((0, 1), (1, 2), (0, 2))
+    x_pairs = [arith.x_to_float(arith.chord_x(n[:, a], n[:, b])) for a, b in pairs]
+    cos_pairs = 1.0 - np.stack(x_pairs, axis=1)
     cos_psi = cos_pairs.min(axis=1) if t else np.zeros(0)
     subdivide = cos_psi < method.subdivide_below
 
@@ -75,7 +78,7 @@ def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
     nb = n[:, EDGE_ENDS[:, 1]].reshape(3 * t, 3)
     inv_e = arith.edge_inverse_length(frame)  # per flat edge
     d_e = arith.short_offset(arith.edge_start_offset(frame), inv_e)
-    k_e = arith.arc_coefficient(arith.dot(na, nb), arith.clamp_step(inv_e), method)
+    k_e = arith.arc_coefficient(arith.chord_x(na, nb), arith.clamp_step(inv_e), method)
     n0_e, d1_e = arith.arc_start(na, nb, d_e, k_e, method)
     c1_e, cp_e = arith.recurrence_coefficients(k_e, method)
 
@@ -97,11 +100,11 @@ def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
     c_row = arith.dot(nl, nr)
     if method.mode is Mode.PER_TRIANGLE:
         x3, inv_m = arith.longest_scanline(frame, n)
-        k_s = arith.arc_coefficient_from_x(x3, arith.clamp_step(inv_m), method)[tri]
+        k_s = arith.arc_coefficient(x3, arith.clamp_step(inv_m), method)[tri]
         d_s = arith.short_offset(d_l, inv_m[tri])
     else:
         inv_m = arith.span_inverse_length(frame, rows, d_l, d_r)
-        k_s = arith.arc_coefficient(c_row, arith.clamp_step(inv_m), method)
+        k_s = arith.arc_coefficient(arith.chord_x(nl, nr), arith.clamp_step(inv_m), method)
         d_s = arith.short_offset(d_l, inv_m)
     n0_s, d1_s = arith.arc_start(nl, nr, d_s, k_s, method, c=c_row)
     c1_s, cp_s = arith.recurrence_coefficients(k_s, method)

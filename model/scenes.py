@@ -145,7 +145,9 @@ def load_triangles(path: str | Path) -> ScreenTriangles:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
-        raise InputError(f"{path}: line {e.lineno} column {e.colno}: not valid JSON ({e.msg})")
+        raise InputError(
+            f"{path}: line {e.lineno} column {e.colno}: not valid JSON ({e.msg})"
+        ) from None
     if not isinstance(data, dict):
         _fail(path, "top level", "expected an object with width, height and triangles")
     for key in data:

@@ -12,9 +12,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from arcshade import __version__
 from arcshade.model.config import ConfigError, PipelineConfig
 from arcshade.model.scenes import InputError, default_scene, load_triangles
+
+from arcshade import __version__
 
 EXIT_BAD_INPUT = 2
 

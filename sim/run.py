@@ -14,8 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from arcshade import __version__
 from arcshade.model.algorithm import float_method
 from arcshade.model.budget import Budget, error_budget
 from arcshade.model.config import PipelineConfig
@@ -23,6 +21,8 @@ from arcshade.model.cycles import CycleReport, cycle_model
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import GoldenResult, golden
 from arcshade.model.scenes import ScreenTriangles
+
+from arcshade import __version__
 
 from .outputs import staged_output, write_heatmap, write_image, write_json, write_npz
 

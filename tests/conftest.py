@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from arcshade.model.config import PipelineConfig
 from arcshade.model.geometry import Frame
 from arcshade.model.scenes import ScreenTriangles, default_scene

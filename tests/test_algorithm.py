@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from arcshade.model.algorithm import float_method
 from arcshade.model.bounds import delta_rad
 from arcshade.model.config import Form, Method, Mode, SetupFormula, StartStep

@@ -1,0 +1,174 @@
+"""The ``arcshade`` command: the main job's outputs and its handling of bad
+input (one line, exit status 2, no traceback, nothing written)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tomllib
+
+import numpy as np
+import pytest
+from arcshade.sim.cli import main
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "arcshade.sim.cli", *args],
+        capture_output=True, text=True, cwd=cwd, timeout=300,
+    )
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "out"
+    p = run_cli("run", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    return out, p
+
+
+def test_default_run_writes_every_output(default_run):
+    out, p = default_run
+    assert "triangles" in p.stdout and "quantisation" in p.stdout
+    rep = json.loads((out / "report.json").read_text())
+    for key in ("pixels", "triangles", "config", "sim"):
+        assert key in rep
+    assert rep["cycles"]["total"] > rep["pixels"] > 40_000
+    for part in ("approximation", "quantisation", "total", "vs_phong"):
+        for stat in ("max_deg", "mean_deg", "p99_deg"):
+            assert rep["error"][part][stat] >= 0
+    assert rep["error"]["total"]["max_deg"] < 0.2
+    for name in ("shaded.png", "reference.png", "error.png"):
+        assert (out / name).read_bytes()[:8] == PNG
+    with np.load(out / "pixels.npz") as z:
+        n = rep["pixels"]
+        for k in ("x", "y", "tri", "raw", "normal", "algorithm", "reference"):
+            assert z[k].shape[0] == n
+        assert z["raw"].shape == (n, 3) and z["raw"].dtype.kind == "i"
+        np.testing.assert_array_equal(z["normal"], z["raw"] * 2.0**-15)
+
+
+def test_pngs_open_as_images(default_run):
+    from PIL import Image
+
+    out, _ = default_run
+    with Image.open(out / "shaded.png") as im:
+        assert im.size == (256, 256)
+    with Image.open(out / "error.png") as im:
+        assert im.size[0] > 300  # the heat map has axes and a colour bar
+
+
+def test_rerun_is_deterministic(default_run, tmp_path):
+    out, _ = default_run
+    assert main(["run", "--out", str(tmp_path), "-q"]) == 0
+    a = json.loads((out / "report.json").read_text())
+    b = json.loads((tmp_path / "report.json").read_text())
+    a.pop("timing_s")
+    b.pop("timing_s")
+    assert a == b
+    with np.load(out / "pixels.npz") as za, np.load(tmp_path / "pixels.npz") as zb:
+        for k in za.files:
+            np.testing.assert_array_equal(za[k], zb[k])
+
+
+def test_triangles_file(tmp_path):
+    f = tmp_path / "tris.json"
+    f.write_text(json.dumps({"width": 32, "height": 24, "triangles": [
+        {"v": [[1.2, 2.5], [30.5, 4.25], [12, 22.75]],
+         "n": [[0, 0, 1], [0.3, 0, 1], [0, 0.3, 1]]},
+    ]}))
+    out = tmp_path / "o"
+    assert main(["run", "--triangles", str(f), "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["triangles"] == 1 and rep["scene"]["width"] == 32
+    assert 250 < rep["pixels"] < 350  # area about 298 pixels
+
+
+GOOD_TRI = {"v": [[1, 1], [9, 2], [3, 8]], "n": [[0, 0, 1], [0, 0, 1], [0, 0, 1]]}
+BAD_TRIANGLES = [
+    ("{not json", "line 1 column 2"),
+    ("[]", "top level"),
+    (json.dumps({"width": 8, "triangles": []}), "height: missing"),
+    (json.dumps({"width": 0, "height": 8, "triangles": []}), "width: expected an integer"),
+    (json.dumps({"width": 8, "height": 8, "triangles": {}}), "triangles: expected a list"),
+    (json.dumps({"width": 8, "height": 8, "triangles": [GOOD_TRI, {"v": [[1, 1]], "n": []}]}),
+     "triangles[1].v: expected a list of 3"),
+    (json.dumps({"width": 8, "height": 8, "triangles": [
+        {**GOOD_TRI, "n": [[0, 0, 1], [0, 0, 0], [0, 0, 1]]}]}),
+     "triangles[0].n[1]: normal has zero"),
+    (json.dumps({"width": 8, "height": 8, "triangles": [
+        {**GOOD_TRI, "n": [[0, 0, 1], [0, 0, 1], [0, "x", 1]]}]}),
+     "triangles[0].n[2][1]: expected a number"),
+    ('{"width": 8, "height": 8, "triangles": [{"v": [[1, 1], [9, 2], [3, 8]], '
+     '"n": [[0, 0, NaN], [0, 0, 1], [0, 0, 1]]}]}', "triangles[0].n[0][2]: nan is not finite"),
+    (json.dumps({"width": 8, "height": 8, "triangles": [
+        {**GOOD_TRI, "v": [[1, 1], [9, 1e9], [3, 8]]}]}), "triangles[0].v[1]: coordinate outside"),
+    (json.dumps({"width": 8, "height": 8, "triangles": [{**GOOD_TRI, "c": 1}]}),
+     "triangles[0].c: unknown key"),
+]
+
+
+@pytest.mark.parametrize("text,message", BAD_TRIANGLES)
+def test_bad_triangles_file(tmp_path, text, message):
+    f = tmp_path / "bad.json"
+    f.write_text(text)
+    out = tmp_path / "out"
+    p = run_cli("run", "--triangles", str(f), "--out", str(out))
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in p.stderr
+    assert str(f) in lines[0] and message in lines[0], lines[0]
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [f]  # no staging folder left behind
+
+
+BAD_CONFIGS = [
+    ("[formats\n", "not valid TOML"),
+    ("[formats]\nnormal_frac = 'x'\n", "formats.normal_frac: expected an integer"),
+    ("[formats]\nnormal_frac = 2\n", "formats.normal_frac = 2 is outside"),
+    ("[formats]\nnormal_frac = 24\nguard_bits = 10\n", "state_frac"),
+    ("[method]\nmode = 'per-pixel'\n", "method.mode: 'per-pixel' is not one of"),
+    ("[method]\nsetup = 'exact'\n", "float64 reference"),
+    ("[pipeline]\n", "unknown section [pipeline]"),
+    ("[timing]\nrow_fifo = 0\n", "timing.row_fifo = 0"),
+    ("[formats]\nguard = 3\n", "formats.guard: unknown key"),
+]
+
+
+@pytest.mark.parametrize("text,message", BAD_CONFIGS)
+def test_bad_config_file(tmp_path, text, message):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    p = run_cli("run", "--config", str(f), "--out", str(out))
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in p.stderr
+    assert str(f) in lines[0] and message in lines[0], lines[0]
+    assert not out.exists()
+
+
+def test_missing_file_is_one_line(tmp_path):
+    p = run_cli("run", "--triangles", str(tmp_path / "nope.json"), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and "nope.json: cannot read" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_failed_run_keeps_the_previous_good_result(default_run, tmp_path):
+    out, _ = default_run
+    before = (out / "report.json").read_bytes()
+    f = tmp_path / "bad.json"
+    f.write_text("{")
+    assert main(["run", "--triangles", str(f), "--out", str(out)]) == 2
+    assert (out / "report.json").read_bytes() == before
+
+
+def test_config_command_prints_the_defaults(capsys):
+    from arcshade.model.config import PipelineConfig
+
+    assert main(["config"]) == 0
+    text = capsys.readouterr().out
+    assert PipelineConfig.from_dict(tomllib.loads(text)) == PipelineConfig()

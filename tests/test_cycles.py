@@ -1,0 +1,92 @@
+"""The cycle model on hand-counted streams (default timing: setup latency
+40, a new triangle every 8 cycles, 4 in setup; a row every 2 cycles, start
+values 16 cycles after issue, 16 queued; pixels out 4 cycles after their
+step)."""
+
+from __future__ import annotations
+
+import numpy as np
+from arcshade.model.config import PipelineConfig, Timing
+from arcshade.model.cycles import cycle_model
+from arcshade.model.geometry import Frame
+from arcshade.model.scenes import default_scene
+
+from .conftest import frame_of
+
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def frame(tris_px, width=64, height=16):
+    v = np.round(np.asarray(tris_px, dtype=float).reshape(-1, 3, 2) * 16).astype(np.int64)
+    n = np.broadcast_to(UP, (v.shape[0], 3, 3))
+    return Frame.build(v, n, width, height, 4)
+
+
+# rows of 6 and 2 pixels: (0,0)-(8,0)-(0,2) covers x < 8 - 4y at centres
+WEDGE = [(0, 0), (8, 0), (0, 2)]
+def dot(x):
+    """A triangle covering one pixel: the centre (x + 0.5, 0.5) only."""
+    return [(x + 0.25, 0.25), (x + 0.75, 0.25), (x + 0.5, 0.75)]
+
+
+def test_wedge_rows():
+    f = frame([WEDGE])
+    assert f.raster.visible.tolist() == [6, 2]
+
+
+def test_one_triangle():
+    # setup 0..40; row 0 issued at 40, its span starts at 56 and steps 6
+    # pixels (56..61); row 1 issued at 42, ready at 58, starts at 62 when the
+    # span unit is free, steps 62..63. Last pixel out at 63 + 4: total 68.
+    c = cycle_model(frame([WEDGE]), Timing())
+    assert c.total == 68
+    assert c.pixel_cycle.tolist() == [60, 61, 62, 63, 64, 65, 66, 67]
+    assert c.span_busy == 8 and c.hidden_steps == 0 and c.rows_issued == 2
+
+
+def test_two_triangles_overlap_setup_with_rows():
+    # the second triangle enters setup at 8 and is ready at 48; its rows
+    # start at 64 (row ready 48 + 16) right behind the first triangle's
+    # last step (63): the span unit never idles after cycle 56
+    c = cycle_model(frame([WEDGE, WEDGE]), Timing())
+    assert c.total == 68 + 8
+    assert c.total - c.span_busy == 56 + 4
+
+
+def test_setup_bound_stream_of_single_pixels():
+    # n one-pixel triangles: setup accepts one per 8 cycles, but the fifth
+    # must wait until the row unit takes the first (at 40), so triangle i
+    # (i >= 4) is set up by 8 i + 48; its pixel steps 16 cycles later and
+    # leaves 4 after that: total 8 n + 61.
+    n = 6
+    c = cycle_model(frame([dot(2 * i) for i in range(n)]), Timing())
+    assert c.pixels == n
+    assert c.total == 8 * n + 61
+
+
+def test_pixels_off_screen_left_are_stepped_not_output():
+    # the wedge moved 3 pixels left: rows of 6 and 2 covered pixels, of
+    # which 3 and 0 are visible
+    f = frame([[(x - 3, y) for x, y in WEDGE]])
+    assert f.raster.visible.tolist() == [3, 0]
+    c = cycle_model(f, Timing())
+    # row 0 steps its 3 hidden pixels (56..58) then 3 visible (59..61);
+    # row 1 has no visible pixel and is issued but not queued
+    assert c.pixel_cycle.tolist() == [63, 64, 65]
+    assert c.hidden_steps == 3 and c.total == 66
+
+
+def test_queue_depth_one_stalls_the_row_unit():
+    t = Timing(row_fifo=1)
+    c = cycle_model(frame([WEDGE]), t)
+    # row 1 may issue only when row 0 is popped (56): ready at 72
+    assert c.pixel_cycle.tolist()[-2:] == [76, 77]
+    assert c.total == 78
+
+
+def test_default_scene_meets_the_throughput_target():
+    """At most 1.10 cycles per shaded pixel on the default scene."""
+    c = cycle_model(frame_of(default_scene()), PipelineConfig().timing)
+    assert c.per_pixel <= 1.10
+    # the span unit's busy cycles are a lower bound
+    assert c.total >= c.span_busy

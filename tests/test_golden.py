@@ -1,0 +1,159 @@
+"""The bit-accurate golden model: ranges, determinism, and how its error
+scales with the word lengths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from arcshade.model.algorithm import float_method
+from arcshade.model.config import ConfigError, Form, Method, PipelineConfig
+from arcshade.model.fixed import Scaled
+from arcshade.model.golden import golden
+from arcshade.model.recurrence import FixedOps, FloatOps, run_arcs
+from arcshade.model.reference import angle_deg
+
+from .conftest import frame_of, random_triangles
+
+
+def test_outputs_are_in_range_and_deterministic(default_frame, cfg):
+    a = golden(default_frame, cfg)
+    b = golden(default_frame, cfg)
+    assert a.raw.dtype == np.int64 and a.raw.shape == (default_frame.raster.pixel_count, 3)
+    np.testing.assert_array_equal(a.raw, b.raw)
+    assert a.saturated == 0
+    fmt = cfg.formats.normal
+    assert a.raw.min() >= fmt.min_int and a.raw.max() <= fmt.max_int
+    # unnormalised outputs stay near the unit sphere: the length error is
+    # second order in the angle errors plus rounding (a few 1e-4 here)
+    length = np.linalg.norm(a.normals(cfg), axis=1)
+    assert np.abs(length - 1).max() < 2e-3
+
+
+def _quantisation(frame, cfg):
+    gold = golden(frame, cfg)
+    algo = float_method(frame, cfg.method)
+    return angle_deg(gold.normals(cfg), algo.values)
+
+
+def test_quantisation_error_halves_per_fraction_bit(default_frame):
+    """Add one fraction bit to every word (normals and state, offsets, the
+    coefficient mantissa): the error the hardware adds should halve.
+
+    Single steps scatter (1.7x to 2.2x measured: the mean of a rounding-error
+    field depends on where its LSBs fall against the geometry), so each ratio
+    is held to [1.4, 2.9] and the fitted slope of log2(mean error) to
+    -1 +- 0.15. (With offsets and mantissa held fixed the error floors at
+    their LSBs instead: docs/word-lengths.md.)
+    """
+    bits = np.arange(8, 19)
+    means = np.array([
+        _quantisation(default_frame, PipelineConfig().replace(formats={
+            "normal_frac": int(fn), "guard_bits": 4, "offset_frac": int(fn) - 2,
+            "coef_bits": int(fn) + 8})).mean()
+        for fn in bits
+    ])
+    ratios = means[:-1] / means[1:]
+    assert np.all((ratios > 1.4) & (ratios < 2.9)), ratios
+    slope = np.polyfit(bits, np.log2(means), 1)[0]
+    assert -1.15 < slope < -0.85, slope
+
+
+def test_guard_bits_reduce_quantisation_error(default_frame):
+    """Guard bits shrink the recurrence's rounding until the input normals'
+    own LSB (2**-16) sets the floor: on the sphere's short spans, by 4 guard
+    bits; beyond 8 nothing changes."""
+    means = [
+        _quantisation(default_frame, PipelineConfig().replace(formats={"guard_bits": g})).mean()
+        for g in (0, 2, 4, 8, 12)
+    ]
+    assert means[0] > 1.5 * means[1] > 1.5 * 1.5 * means[2]
+    assert abs(means[4] - means[3]) < 0.05 * means[3]
+
+
+@pytest.mark.parametrize("method", [
+    Method(form=Form.DIRECT), Method(lookahead=1), Method(lookahead=4),
+    Method(mode="per-scanline"), Method(setup="corrected"),
+])
+def test_every_method_runs_bit_true_and_close_to_its_float_twin(default_frame, method):
+    cfg = PipelineConfig(method=method)
+    err = _quantisation(default_frame, cfg)
+    # with 23 state fraction bits the hardware adds well under 0.1 degree
+    # everywhere on the sphere (the direct form loses most: its 2c ~ 2 - k
+    # keeps only the top bits of k)
+    assert err.max() < 0.1
+
+
+def test_random_triangles_do_not_saturate(cfg):
+    rng = np.random.default_rng(7)
+    frame = frame_of(random_triangles(rng, 300, 400, 300, half_angle_deg=20.0))
+    g = golden(frame, cfg)
+    assert g.saturated == 0
+    assert _quantisation(frame, cfg).max() < 0.5
+
+
+def _scalar_arcs(n, n0, d1, k_mant, k_exp, p, frac):
+    """Per-pixel Python-int reference of the difference form with lookahead."""
+    out = []
+    for a in range(len(n)):
+        def mulk(v, m, e):
+            s = -e
+            return (v * m + (1 << (s - 1))) >> s  # half up
+
+        vals = [list(map(int, n0[a]))]
+        d = list(map(int, d1[a]))
+        cur = [vals[0][i] + d[i] for i in range(3)]
+        vals.append(cur)
+        for _ in range(2, 2 * p):
+            d = [d[i] - mulk(cur[i], k_mant[a][0], k_exp[a][0]) for i in range(3)]
+            cur = [cur[i] + d[i] for i in range(3)]
+            vals.append(cur)
+        t = 2 * p
+        while t < n[a]:
+            hi, lo = vals[t - p], vals[t - 2 * p]
+            dd = [hi[i] - lo[i] - mulk(hi[i], k_mant[a][1], k_exp[a][1]) for i in range(3)]
+            vals.append([hi[i] + dd[i] for i in range(3)])
+            t += 1
+        out.extend(vals[: n[a]])
+    return np.array(out, dtype=np.int64).reshape(-1, 3)
+
+
+@pytest.mark.parametrize("p", [1, 2, 4])
+def test_vectorised_recurrence_equals_a_scalar_loop(p):
+    """run_arcs (prefix-sliced numpy, phases interleaved) against a plain
+    Python loop per pixel of the same integer arithmetic."""
+    rng = np.random.default_rng(p)
+    a = 60
+    n = rng.integers(0, 70, size=a)
+    n[:3] = [0, 1, 2 * p + 1]
+    frac = 23
+    n0 = rng.integers(-(1 << frac), 1 << frac, size=(a, 3))
+    d1 = rng.integers(-(1 << 14), 1 << 14, size=(a, 3))
+    k = Scaled.from_float(rng.uniform(1e-7, 1e-2, size=a), 24)
+    kp = k.mul(k.one_minus_quarter()).times_pow2(2) if p > 1 else k
+    for _ in range(int(np.log2(p)) - 1):
+        kp = kp.mul(kp.one_minus_quarter()).times_pow2(2)
+    got = run_arcs(n, n0, d1, Form.DIFFERENCE, k, kp, p, FixedOps(frac, "half_up"))
+    km = np.stack([k.mant, kp.mant], 1)
+    ke = np.stack([k.exp, kp.exp], 1)
+    want = _scalar_arcs(n, n0, d1, km, ke, p, frac)
+    np.testing.assert_array_equal(got, want)
+
+
+def test_float_recurrence_runs_the_same_driver():
+    n = np.array([5, 0, 3])
+    n0 = np.array([[1.0, 0, 0]] * 3)
+    d1 = np.array([[0.0, 0.1, 0]] * 3)
+    k = np.zeros(3)
+    out = run_arcs(n, n0, d1, Form.DIFFERENCE, k, k, 2, FloatOps())
+    # k = 0: straight-line stepping
+    np.testing.assert_allclose(out[:5, 1], [0, 0.1, 0.2, 0.3, 0.4])
+    assert out.shape == (8, 3)
+
+
+def test_impossible_word_lengths_are_refused():
+    with pytest.raises(ConfigError, match="guard_bits"):
+        PipelineConfig().replace(formats={"normal_frac": 24, "guard_bits": 12})
+    with pytest.raises(ConfigError, match="coef_bits"):
+        PipelineConfig().replace(formats={"coef_bits": 40})
+    with pytest.raises(ConfigError, match="lookahead"):
+        PipelineConfig().replace(method={"lookahead": 3})
