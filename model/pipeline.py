@@ -40,7 +40,7 @@ from .config import Method, Mode
 from .geometry import EDGE_ENDS, Frame
 from .recurrence import run_arcs
 
-__all__ = ["Interpolated", "interpolate"]
+__all__ = ["ArcInputs", "Interpolated", "interpolate"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,8 @@ class Interpolated:
     row, x, step : (P,) int64 each pixel's row, column and index along its span
     subdivide : (T,) bool triangles whose ``cos psi`` is below the threshold
     cos_psi : (T,) float64 the least pairwise cosine of each triangle's normals
+    arcs : ``{"edge": ArcInputs, "span": ArcInputs}``: what each recurrence
+        stage was given (for stage-by-stage checks of an RTL)
     """
 
     values: np.ndarray
@@ -60,6 +62,21 @@ class Interpolated:
     step: np.ndarray
     subdivide: np.ndarray
     cos_psi: np.ndarray
+    arcs: dict
+
+
+@dataclass(frozen=True)
+class ArcInputs:
+    """The inputs of one recurrence stage (``A`` arcs, see
+    :func:`~arcshade.model.recurrence.run_arcs`): ``n`` values wanted, first
+    values ``n0`` and steps ``d1`` (``(A, 3)``), coefficients ``coef1`` and
+    ``coefp``."""
+
+    n: np.ndarray
+    n0: np.ndarray
+    d1: np.ndarray
+    coef1: object
+    coefp: object
 
 
 def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
@@ -110,10 +127,12 @@ def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
     c1_s, cp_s = arith.recurrence_coefficients(k_s, method)
 
     # -- 4. span recurrence ------------------------------------------------
-    span_vals = run_arcs(steps[rows], n0_s, d1_s, method.form, c1_s, cp_s, method.lookahead,
-                         arith.ops)
-    span_off = np.zeros(steps.size, dtype=np.int64)
-    span_off[rows] = np.cumsum(steps[rows]) - steps[rows]
     row, x, step = frame.pixel_rows()
-    values = span_vals[span_off[row] + step]
-    return Interpolated(values, row, x, step, subdivide, cos_psi)
+    span_of_row = np.cumsum(live) - 1  # index among the live rows
+    values = run_arcs(steps[rows], n0_s, d1_s, method.form, c1_s, cp_s, method.lookahead,
+                      arith.ops, want=(span_of_row[row], step))
+    arcs = {
+        "edge": ArcInputs(rows_e, n0_e, d1_e, c1_e, cp_e),
+        "span": ArcInputs(steps[rows], n0_s, d1_s, c1_s, cp_s),
+    }
+    return Interpolated(values, row, x, step, subdivide, cos_psi, arcs)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import Form
-from .fixed import Rounding, Scaled, shift_round
+from .fixed import Rounding, shift_round
 
 __all__ = ["FloatOps", "FixedOps", "run_arcs"]
 
@@ -30,6 +30,10 @@ class FloatOps:
     """float64 arithmetic: coefficients are ``(A,)`` float arrays."""
 
     dtype = np.float64
+
+    @staticmethod
+    def prepare(coef, form):
+        return coef
 
     @staticmethod
     def take(coef, idx):
@@ -48,7 +52,8 @@ class FloatOps:
 class FixedOps:
     """Bit-true arithmetic on int64 state words with ``frac`` fraction bits.
 
-    The difference form's ``k`` is a :class:`Scaled` word; the direct form's
+    The difference form's ``k`` is a :class:`~arcshade.model.fixed.Scaled`
+    word (``prepare`` turns it into the loop's constants); the direct form's
     ``2 cos phi`` is an int64 fixed-point word with ``frac`` fraction bits.
     """
 
@@ -56,14 +61,33 @@ class FixedOps:
 
     def __init__(self, frac: int, rounding: Rounding):
         self.frac = frac
-        self.rounding = rounding
+        self.rounding = Rounding(rounding)
+
+    def prepare(self, coef, form):
+        """Per-arc constants of the loop, formed once: for ``k`` its mantissa,
+        right shift and rounding offset (``(A, 3)`` columns)."""
+        if form is Form.DIRECT:
+            return coef
+        s = np.clip(-coef.exp, 0, 62)
+        if np.any(coef.exp > 0):
+            raise ValueError("k >= 2**coef_bits cannot occur: |k| <= 4")
+        if self.rounding is Rounding.TRUNCATE:
+            half = np.zeros_like(s)
+        else:
+            half = np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
+        return np.stack([coef.mant, s, half], axis=1)
 
     @staticmethod
     def take(coef, idx):
         return coef[idx]
 
-    def diff_step(self, n, d, k: Scaled):
-        kn = Scaled(k.mant[:, None], k.exp[:, None], k.bits).scale_fixed(n, self.rounding)
+    def diff_step(self, n, d, k):
+        p = n * k[:, 0:1]
+        s = k[:, 1:2]
+        if self.rounding is Rounding.CONVERGENT:
+            kn = shift_round(p, s, self.rounding)
+        else:
+            kn = (p + k[:, 2:3]) >> s
         d = d - kn
         return n + d, d
 
@@ -71,7 +95,7 @@ class FixedOps:
         return shift_round(c2[:, None] * n, self.frac, self.rounding) - prev, n
 
 
-def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops) -> np.ndarray:
+def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops, want=None) -> np.ndarray:
     """All values of many arcs.
 
     Parameters
@@ -85,72 +109,76 @@ def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops) -> np.nda
     coefp : the same for ``lookahead`` steps (``k_p`` or ``2 cos(p phi)``);
         ignored when ``lookahead == 1`` (the phases then are the plain loop)
     lookahead : phases ``p``
+    want : optional ``(arc, t)`` int64 arrays: return only value ``t`` of
+        arc ``arc`` for each pair, in that order
 
     Returns
     -------
     (sum(n), L) array of ``ops.dtype``: arc ``a``'s values at rows
-    ``offset[a] : offset[a] + n[a]`` with ``offset = cumsum(n) - n``.
+    ``offset[a] : offset[a] + n[a]`` with ``offset = cumsum(n) - n``; or,
+    with ``want``, ``(len(arc), L)`` values.
+
+    Notes
+    -----
+    Arcs are sorted longest first, so the arcs still running at step ``t``
+    are a prefix of ``m_t`` arcs; step ``t``'s values are written to one
+    contiguous block of a step-major buffer, and a single permutation at the
+    end puts them in arc order.
     """
     n = np.asarray(n, dtype=np.int64)
-    a_count, lanes = n0.shape
-    out = np.zeros((int(n.sum()), lanes), dtype=ops.dtype)
-    if out.shape[0] == 0:
-        return out
-    # longest arcs first: the arcs still running at step t are then a prefix
+    lanes = n0.shape[1]
+    total = int(n.sum())
+    if total == 0:
+        return np.zeros((0 if want is None else len(want[0]), lanes), dtype=ops.dtype)
     order = np.argsort(-n, kind="stable")
     ns = n[order]
-    offs = (np.cumsum(n) - n)[order]
-    neg = -ns
+    steps = int(ns[0])
+    # m[t]: arcs with more than t values; block t of the buffer holds them
+    m = np.searchsorted(-ns, -np.arange(steps), side="left")
+    block = np.concatenate([[0], np.cumsum(m)])
+    buf = np.empty((total, lanes), dtype=ops.dtype)
 
-    def active(t):
-        return int(np.searchsorted(neg, -t, side="left"))  # count of ns > t
+    def put(t, values):
+        buf[block[t] : block[t] + values.shape[0]] = values
 
     step = ops.diff_step if form is Form.DIFFERENCE else ops.direct_step
     p = lookahead
-    c1 = ops.take(coef1, order)
+    c1 = ops.take(ops.prepare(coef1, form), order)
 
     # one-step recurrence for N(0) .. N(2p-1)
     cur = n0[order]
-    out[offs[: active(0)]] = cur[: active(0)]
+    put(0, cur)
     first = [cur]
-    if form is Form.DIFFERENCE:
-        state = (cur + d1[order], d1[order])
-    else:
-        state = (cur + d1[order], cur)
-    for t in range(1, 2 * p):
-        m = active(t)
-        if m == 0:
-            return out
-        a, b = state[0][:m], state[1][:m]
-        out[offs[:m] + t] = a
+    state = (cur + d1[order], d1[order] if form is Form.DIFFERENCE else cur)
+    for t in range(1, min(2 * p, steps)):
+        a, b = state[0][: m[t]], state[1][: m[t]]
+        put(t, a)
         first.append(a)
         if t < 2 * p - 1:
-            state = step(a, b, ops.take(c1, slice(0, m)))
-    # p interleaved phases: phase j holds N(p + j) and N(j) (or their difference)
-    cp = c1 if p == 1 else ops.take(coefp, order)
-    m = active(2 * p)
-    if m == 0:
-        return out
-    hi = np.stack([first[p + j][:m] for j in range(p)], axis=1)  # (m, p, L)
-    lo = np.stack([first[j][:m] for j in range(p)], axis=1)
-    b = hi - lo if form is Form.DIFFERENCE else lo
-    a = hi
-    s = 2
-    while True:
-        m = active(p * s)
-        if m == 0:
-            return out
-        a, b = a[:m], b[:m]
-        coef = ops.take(cp, slice(0, m))
-        flat_a = a.reshape(m * p, lanes)
-        flat_b = b.reshape(m * p, lanes)
-        rep = np.repeat(np.arange(m), p)
-        na, nb = step(flat_a, flat_b, ops.take(coef, rep))
-        a = na.reshape(m, p, lanes)
-        b = nb.reshape(m, p, lanes)
-        for j in range(p):
-            mj = active(p * s + j)
-            if mj == 0:
-                break
-            out[offs[:mj] + p * s + j] = a[:mj, j]
-        s += 1
+            state = step(a, b, c1[: m[t]])
+
+    if steps > 2 * p:
+        # p interleaved phases: phase j holds N(p + j) and N(j) (or their
+        # difference), each row of the state one (arc, phase) pair
+        cp = c1 if p == 1 else ops.take(ops.prepare(coefp, form), order)
+        cp = np.repeat(cp, p, axis=0)
+        live = m[2 * p]
+        hi = np.stack([first[p + j][:live] for j in range(p)], axis=1)
+        lo = np.stack([first[j][:live] for j in range(p)], axis=1)
+        a = hi.reshape(live * p, lanes)
+        b = (hi - lo if form is Form.DIFFERENCE else lo).reshape(live * p, lanes)
+        for t0 in range(2 * p, steps, p):
+            rows = m[t0] * p
+            a, b = step(a[:rows], b[:rows], cp[:rows])
+            for j in range(min(p, steps - t0)):
+                put(t0 + j, a[j : m[t0 + j] * p : p])
+
+    # step-major buffer -> the values asked for (all, arc-major, by default)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    if want is None:
+        arc = np.repeat(np.arange(n.size), n)
+        t = np.arange(total) - np.repeat(np.cumsum(n) - n, n)
+    else:
+        arc, t = want
+    return buf[block[t] + rank[arc]]

@@ -35,17 +35,17 @@ def slerp(a, b, w):
     return np.where(small[:, None], out / np.linalg.norm(out, axis=1, keepdims=True), out)
 
 
-def _edge_normals(frame: Frame, row, edge):
-    """Slerped normal where each pixel's row centre meets ``edge``, and the
-    crossing's x (pixels)."""
+def _edge_normals(frame: Frame, rows, edge):
+    """Slerped normal where each row's centre line meets ``edge``, and the
+    crossing's x (pixels): one value per row, not per pixel."""
     r = frame.raster
-    tri = r.tri[row]
+    tri = r.tri[rows]
     v = frame.verts[tri]
     top, bot = EDGE_ENDS[edge, 0], EDGE_ENDS[edge, 1]
     ti = np.arange(tri.size)
     a = v[ti, top].astype(np.float64)
     b = v[ti, bot].astype(np.float64)
-    py = (r.y[row] + 0.5) * frame.one
+    py = (r.y[rows] + 0.5) * frame.one
     dy = b[:, 1] - a[:, 1]
     w = np.where(dy > 0, (py - a[:, 1]) / np.where(dy > 0, dy, 1.0), 0.0)
     xc = (a[:, 0] + w * (b[:, 0] - a[:, 0])) / frame.one
@@ -55,8 +55,10 @@ def _edge_normals(frame: Frame, row, edge):
 
 def ideal_equal_angle(frame: Frame, row, x):
     """Ideal equal-angle normals at pixels ``(row, x)`` (stream order)."""
-    nl, xl = _edge_normals(frame, row, frame.left[row])
-    nr, xr = _edge_normals(frame, row, frame.right[row])
+    rows, inverse = np.unique(row, return_inverse=True)
+    nl, xl = _edge_normals(frame, rows, frame.left[rows])
+    nr, xr = _edge_normals(frame, rows, frame.right[rows])
+    nl, xl, nr, xr = nl[inverse], xl[inverse], nr[inverse], xr[inverse]
     span = xr - xl
     u = np.where(span > 0, (x + 0.5 - xl) / np.where(span > 0, span, 1.0), 0.0)
     return slerp(nl, nr, u)
@@ -82,7 +84,13 @@ def classic_phong(frame: Frame, row, x):
 
 
 def angle_deg(a, b):
-    """Angle in degrees between rows of ``a`` and ``b`` (any lengths)."""
-    cr = np.linalg.norm(np.cross(a, b), axis=1)
-    dt = np.einsum("ij,ij->i", a, b)
+    """Angle in degrees between rows of ``a`` and ``b`` (any lengths):
+    ``atan2(|a x b|, a . b)``, accurate at every angle."""
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    cr = np.sqrt(cx * cx + cy * cy + cz * cz)
+    dt = ax * bx + ay * by + az * bz
     return np.degrees(np.arctan2(cr, dt))

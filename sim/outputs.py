@@ -41,9 +41,10 @@ def write_json(path: Path, data) -> None:
 
 
 def write_npz(path: Path, **arrays) -> None:
-    # np.savez adds ".npz" to names without it; write through a file object
+    # uncompressed: float fields barely compress and zlib would dominate
+    # the run; np.savez adds ".npz" to names without it, so pass a file
     with open(path, "wb") as f:
-        np.savez_compressed(f, **arrays)
+        np.savez(f, **arrays)
 
 
 def _plt():
@@ -57,23 +58,33 @@ def _plt():
 
 def write_image(path: Path, image: np.ndarray) -> None:
     """An 8-bit grey ``(H, W)`` or colour ``(H, W, 3)`` image as PNG."""
-    plt = _plt()
-    img = np.asarray(image)
-    if img.ndim == 2:
-        plt.imsave(path, img, cmap="gray", vmin=0, vmax=255, format="png")
-    else:
-        plt.imsave(path, img.astype(np.uint8), format="png")
+    from PIL import Image
+
+    img = np.clip(np.asarray(image), 0, 255).astype(np.uint8)
+    Image.fromarray(img).save(path, format="png", compress_level=1)
 
 
 def write_heatmap(path: Path, field: np.ndarray, title: str, label: str) -> None:
     """A heat map of ``(H, W)`` values (NaN = not covered) with a colour bar."""
     plt = _plt()
     h, w = field.shape
+    # a figure shows about 500 pixels across: pool larger fields by their
+    # maximum first, so that no worst pixel is lost to resampling
+    f = max(1, -(-max(h, w) // 512))
+    if f > 1:
+        ph, pw = -(-h // f) * f, -(-w // f) * f
+        padded = np.full((ph, pw), np.nan)
+        padded[:h, :w] = field
+        blocks = padded.reshape(ph // f, f, pw // f, f)
+        covered = np.isfinite(blocks).any(axis=(1, 3))
+        pooled = np.max(np.where(np.isfinite(blocks), blocks, -np.inf), axis=(1, 3))
+        field = np.where(covered, pooled, np.nan)
     fig, ax = plt.subplots(figsize=(6.4, 6.4 * h / w + 0.6), dpi=100)
     masked = np.ma.masked_invalid(field)
-    im = ax.imshow(masked, cmap="inferno", interpolation="nearest")
+    extent = (0, w, h, 0)
+    im = ax.imshow(masked, cmap="inferno", interpolation="nearest", extent=extent)
     ax.set_facecolor("#203040")
-    ax.set_title(title)
+    ax.set_title(title + (f" (max over {f}x{f} blocks)" if f > 1 else ""), fontsize=10)
     ax.set_xlabel("x (pixels)")
     ax.set_ylabel("y (pixels)")
     fig.colorbar(im, ax=ax, label=label, shrink=0.85)

@@ -11,6 +11,7 @@ from arcshade.model.fixed import Scaled
 from arcshade.model.golden import golden
 from arcshade.model.recurrence import FixedOps, FloatOps, run_arcs
 from arcshade.model.reference import angle_deg
+from arcshade.model.scalar import difference_arcs
 
 from .conftest import frame_of, random_triangles
 
@@ -91,32 +92,6 @@ def test_random_triangles_do_not_saturate(cfg):
     assert _quantisation(frame, cfg).max() < 0.5
 
 
-def _scalar_arcs(n, n0, d1, k_mant, k_exp, p, frac):
-    """Per-pixel Python-int reference of the difference form with lookahead."""
-    out = []
-    for a in range(len(n)):
-        def mulk(v, m, e):
-            s = -e
-            return (v * m + (1 << (s - 1))) >> s  # half up
-
-        vals = [list(map(int, n0[a]))]
-        d = list(map(int, d1[a]))
-        cur = [vals[0][i] + d[i] for i in range(3)]
-        vals.append(cur)
-        for _ in range(2, 2 * p):
-            d = [d[i] - mulk(cur[i], k_mant[a][0], k_exp[a][0]) for i in range(3)]
-            cur = [cur[i] + d[i] for i in range(3)]
-            vals.append(cur)
-        t = 2 * p
-        while t < n[a]:
-            hi, lo = vals[t - p], vals[t - 2 * p]
-            dd = [hi[i] - lo[i] - mulk(hi[i], k_mant[a][1], k_exp[a][1]) for i in range(3)]
-            vals.append([hi[i] + dd[i] for i in range(3)])
-            t += 1
-        out.extend(vals[: n[a]])
-    return np.array(out, dtype=np.int64).reshape(-1, 3)
-
-
 @pytest.mark.parametrize("p", [1, 2, 4])
 def test_vectorised_recurrence_equals_a_scalar_loop(p):
     """run_arcs (prefix-sliced numpy, phases interleaved) against a plain
@@ -133,10 +108,11 @@ def test_vectorised_recurrence_equals_a_scalar_loop(p):
     for _ in range(int(np.log2(p)) - 1):
         kp = kp.mul(kp.one_minus_quarter()).times_pow2(2)
     got = run_arcs(n, n0, d1, Form.DIFFERENCE, k, kp, p, FixedOps(frac, "half_up"))
-    km = np.stack([k.mant, kp.mant], 1)
-    ke = np.stack([k.exp, kp.exp], 1)
-    want = _scalar_arcs(n, n0, d1, km, ke, p, frac)
-    np.testing.assert_array_equal(got, want)
+    want = difference_arcs(
+        n.tolist(), n0.tolist(), d1.tolist(),
+        list(zip(k.mant.tolist(), k.exp.tolist(), strict=True)),
+        list(zip(kp.mant.tolist(), kp.exp.tolist(), strict=True)), p)
+    np.testing.assert_array_equal(got, np.array(want, dtype=np.int64).reshape(-1, 3))
 
 
 def test_float_recurrence_runs_the_same_driver():
