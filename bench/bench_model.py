@@ -92,8 +92,9 @@ def main():
     for k, v in rate.items():
         print(f"  {k:<42} {v / 1e6:8.3f} Mpixel/s")
     print(f"  ratio vectorised / Python loop (same spans): {t_py / t_vec:8.1f}x")
-    print(f"  ratio fixed-point model alone / Python loop: "
-          f"{rate['golden (fixed-point model alone)'] / rate['span recurrence, per-pixel Python loop']:8.1f}x")
+    alone = rate["golden (fixed-point model alone)"]
+    loop = rate["span recurrence, per-pixel Python loop"]
+    print(f"  ratio fixed-point model alone / Python loop: {alone / loop:8.1f}x")
     print(f"  ratio full run / fixed-point model alone:   {t_gold / t_full:8.3f}")
 
 
