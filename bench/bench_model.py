@@ -67,11 +67,12 @@ def main():
     n, n0, d1 = span.n[pick], span.n0[pick], span.d1[pick]
     k1, kp = span.coef1[pick], span.coefp[pick]
     p = cfg.method.lookahead
-    ops = FixedOps(cfg.formats.state_frac, cfg.formats.rounding)
+    g = cfg.formats.diff_guard_bits
+    ops = FixedOps(cfg.formats.state_frac, cfg.formats.rounding, g)
     t_vec, vec = best(lambda: run_arcs(n, n0, d1, cfg.method.form, k1, kp, p, ops), args.repeat)
     args_py = (n.tolist(), n0.tolist(), d1.tolist(),
                list(zip(k1.mant.tolist(), k1.exp.tolist(), strict=True)),
-               list(zip(kp.mant.tolist(), kp.exp.tolist(), strict=True)), p)
+               list(zip(kp.mant.tolist(), kp.exp.tolist(), strict=True)), p, g)
     t_py, py = best(lambda: difference_arcs(*args_py), 1)
     assert np.array_equal(vec, np.array(py, dtype=np.int64).reshape(-1, 3)), "loop disagrees"
     sample_px = int(n.sum())

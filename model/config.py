@@ -85,6 +85,8 @@ class Formats(_Coerced):
         pipeline (signed, one integer bit: ``sfix(1, normal_frac)``).
     guard_bits : extra fraction bits of the recurrence state, the edge state
         and the setup cosines (``state_frac = normal_frac + guard_bits``).
+    diff_guard_bits : further fraction bits of the difference ``D`` of the
+        difference form (``state_frac + diff_guard_bits``).
     coef_bits : significant bits of the scaled words (``k``, ``sin phi``,
         reciprocals): mantissa plus per-triangle exponent.
     offset_frac : fraction bits of pixel/row offsets and span lengths.
@@ -94,7 +96,8 @@ class Formats(_Coerced):
 
     normal_frac: int = 15
     guard_bits: int = 8
-    coef_bits: int = 24
+    diff_guard_bits: int = 8
+    coef_bits: int = 18
     offset_frac: int = 12
     subpixel_bits: int = 4
     rounding: Rounding = Rounding.HALF_UP
@@ -176,9 +179,10 @@ class PipelineConfig:
         ranges = {
             "formats.normal_frac": (f.normal_frac, 4, 28),
             "formats.guard_bits": (f.guard_bits, 0, 24),
+            "formats.diff_guard_bits": (f.diff_guard_bits, 0, 16),
             "formats.coef_bits": (f.coef_bits, 8, 30),
             "formats.offset_frac": (f.offset_frac, 2, 16),
-            "formats.subpixel_bits": (f.subpixel_bits, 0, 8),
+            "formats.subpixel_bits": (f.subpixel_bits, 1, 8),
             "method.lookahead": (m.lookahead, 1, 16),
             "timing.setup_cycles": (t.setup_cycles, 1, 10_000),
             "timing.setup_interval": (t.setup_interval, 1, 10_000),
@@ -219,6 +223,12 @@ class PipelineConfig:
             check_width(f.coef_bits + fs + 3, f"{where}: k * N in the recurrence")
             check_width(2 * f.coef_bits + 2, f"{where}: a scaled-word product or square root")
             check_width((fs + 3) + (fs + 2), f"{where}: 2c * N in the direct form")
+            check_width(fs + f.diff_guard_bits + 4, f"{where}: the difference D")
+            if f.diff_guard_bits > f.coef_bits - 3:
+                raise WidthError(
+                    f"{where}: formats.diff_guard_bits = {f.diff_guard_bits} exceeds "
+                    f"coef_bits - 3 = {f.coef_bits - 3} (k N would need a left shift)"
+                )
             check_width(
                 f.offset_frac + 2 + fs + 2, f"{where}: offset * step in the span start"
             )

@@ -183,7 +183,8 @@ class FixedFormat:
         mask = (1 << self.width) - 1
         w = v & mask
         if self.signed:
-            w = np.where(w > self.max_int, w - (1 << self.width), w)
+            # sign-extend: set every bit above the word (no int64 overflow)
+            w = np.where(w > self.max_int, w | np.int64(-(1 << self.width)), w)
         return w
 
     def overflows(self, v) -> np.ndarray:
@@ -200,12 +201,13 @@ class FixedFormat:
         """Float array to integers of this format."""
         y = np.asarray(x, dtype=np.float64) * 2.0**self.frac_bits
         fl = np.floor(y)
-        if rounding is Rounding.TRUNCATE:
-            q = fl
-        elif rounding is Rounding.HALF_UP:
-            q = fl + (y - fl >= 0.5)  # y - floor(y) is exact; y + 0.5 may round
-        else:
-            q = np.rint(y)  # IEEE round-half-even
+        with np.errstate(invalid="ignore"):  # inf - inf: the clip below decides
+            if rounding is Rounding.TRUNCATE:
+                q = fl
+            elif rounding is Rounding.HALF_UP:
+                q = fl + (y - fl >= 0.5)  # y - floor(y) is exact; y + 0.5 may round
+            else:
+                q = np.rint(y)  # IEEE round-half-even
         # 2**63 - 1024 is the largest float64 below 2**63: beyond it (and at
         # the other end) convert through the int64 limits, exactly
         big = 2.0**63 - 1024
@@ -223,9 +225,11 @@ class Scaled:
     """Non-negative values ``mant * 2**exp`` with ``bits``-bit mantissas.
 
     ``mant`` is normalised (``2**(bits-1) <= mant < 2**bits``) or zero;
-    ``mant`` and ``exp`` are int64 arrays of one shape. Each operation rounds
-    its exact result once, to nearest (ties up), as the hardware does after
-    its leading-zero count.
+    ``mant`` and ``exp`` are int64 arrays of one shape. ``from_int``, ``mul``
+    and ``recip`` round their exact result once, to nearest (ties up), as the
+    hardware does after its leading-zero count; ``div`` and ``sqrt`` round a
+    floor quotient or root of at least ``bits`` bits, so they are within one
+    unit in the last place (and exact when that floor is).
     """
 
     mant: np.ndarray

@@ -48,7 +48,7 @@ class FixedArith:
         self.p = f.offset_frac
         self.rnd = f.rounding
         self.one_s = np.int64(1) << self.fs
-        self.ops = FixedOps(self.fs, self.rnd)
+        self.ops = FixedOps(self.fs, self.rnd, f.diff_guard_bits)
         # the corrected setup polynomial's constants, in the state format
         self.c6 = f.state.quantise(1.0 / 6.0)
         self.c45 = f.state.quantise(2.0 / 45.0)

@@ -5,9 +5,10 @@ cycle model and the RTL testbenches.
 
 Conventions
 -----------
-* Vertex coordinates are unsigned fixed-point integers with ``subpixel_bits``
-  fraction bits (``FixedFormat(False, 12, subpixel_bits)``); ``y`` grows
-  downwards. Pixel ``(x, y)`` is sampled at its centre ``(x + 1/2, y + 1/2)``.
+* Vertex coordinates are signed fixed-point integers with ``subpixel_bits``
+  (at least 1) fraction bits (``FixedFormat(True, 12, subpixel_bits)``), so
+  that pixel centres lie on the grid; ``y`` grows downwards. Pixel
+  ``(x, y)`` is sampled at its centre ``(x + 1/2, y + 1/2)``.
 * A pixel is covered when its centre is strictly inside the triangle, or on an
   edge that is a *top* edge (horizontal, with the inside below it) or a *left*
   edge (the inside to its right). Two triangles sharing an edge therefore
@@ -114,6 +115,10 @@ def rasterise(verts, width: int, height: int, subpixel_bits: int = 4) -> Raster:
     -------
     Raster
     """
+    if subpixel_bits < 1:
+        raise ValueError(
+            f"subpixel_bits = {subpixel_bits}: pixel centres need at least one fraction bit"
+        )
     v = np.asarray(verts, dtype=np.int64).reshape(-1, 3, 2)
     t = v.shape[0]
     one, half = 1 << subpixel_bits, (1 << subpixel_bits) >> 1

@@ -36,6 +36,10 @@ class FloatOps:
         return coef
 
     @staticmethod
+    def widen(d):
+        return d
+
+    @staticmethod
     def take(coef, idx):
         return coef[idx]
 
@@ -55,22 +59,33 @@ class FixedOps:
     The difference form's ``k`` is a :class:`~arcshade.model.fixed.Scaled`
     word (``prepare`` turns it into the loop's constants); the direct form's
     ``2 cos phi`` is an int64 fixed-point word with ``frac`` fraction bits.
+
+    The difference ``D`` carries ``diff_guard`` more fraction bits than
+    ``N``: ``k N`` is rounded to ``D``'s LSB and ``N`` gains ``D`` rounded to
+    its own. ``D``'s rounding errors, which ``N`` accumulates twice (growing
+    with the square of the span length), are then ``2**diff_guard`` times
+    smaller; ``N``'s own grow only linearly.
     """
 
     dtype = np.int64
 
-    def __init__(self, frac: int, rounding: Rounding):
+    def __init__(self, frac: int, rounding: Rounding, diff_guard: int = 0):
         self.frac = frac
         self.rounding = Rounding(rounding)
+        self.diff_guard = diff_guard
+
+    def widen(self, d):
+        """A difference at the state's LSB, in D's format."""
+        return d << self.diff_guard
 
     def prepare(self, coef, form):
         """Per-arc constants of the loop, formed once: for ``k`` its mantissa,
         right shift and rounding offset (``(A, 3)`` columns)."""
         if form is Form.DIRECT:
             return coef
-        s = np.clip(-coef.exp, 0, 62)
-        if np.any(coef.exp > 0):
-            raise ValueError("k >= 2**coef_bits cannot occur: |k| <= 4")
+        s = np.clip(-coef.exp - self.diff_guard, 0, 62)
+        if np.any((coef.mant != 0) & (-coef.exp < self.diff_guard)):
+            raise ValueError("k >= 2**(coef_bits - diff_guard) cannot occur: k <= 4")
         if self.rounding is Rounding.TRUNCATE:
             half = np.zeros_like(s)
         else:
@@ -89,7 +104,8 @@ class FixedOps:
         else:
             kn = (p + k[:, 2:3]) >> s
         d = d - kn
-        return n + d, d
+        g = self.diff_guard
+        return n + (shift_round(d, g, self.rounding) if g else d), d
 
     def direct_step(self, n, prev, c2):
         return shift_round(c2[:, None] * n, self.frac, self.rounding) - prev, n
@@ -149,7 +165,7 @@ def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops, want=None
     cur = n0[order]
     put(0, cur)
     first = [cur]
-    state = (cur + d1[order], d1[order] if form is Form.DIFFERENCE else cur)
+    state = (cur + d1[order], ops.widen(d1[order]) if form is Form.DIFFERENCE else cur)
     for t in range(1, min(2 * p, steps)):
         a, b = state[0][: m[t]], state[1][: m[t]]
         put(t, a)
@@ -166,7 +182,7 @@ def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops, want=None
         hi = np.stack([first[p + j][:live] for j in range(p)], axis=1)
         lo = np.stack([first[j][:live] for j in range(p)], axis=1)
         a = hi.reshape(live * p, lanes)
-        b = (hi - lo if form is Form.DIFFERENCE else lo).reshape(live * p, lanes)
+        b = (ops.widen(hi - lo) if form is Form.DIFFERENCE else lo).reshape(live * p, lanes)
         for t0 in range(2 * p, steps, p):
             rows = m[t0] * p
             a, b = step(a[:rows], b[:rows], cp[:rows])

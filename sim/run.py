@@ -154,7 +154,7 @@ def summary_lines(report: dict) -> list[str]:
         f"{report['pixels']} pixels, {report['rows']} rows",
         f"cycles {c['total']} ({c['per_pixel']} per pixel), sim {report['sim']['name']}",
         f"approximation  {stat('approximation')}",
-        *(f"  {k:<13}{stat_c}" for k, stat_c in (
+        *(f"  {k:<14} {stat_c}" for k, stat_c in (
             (k, f"max {comp[k]['max_deg']:.4f}  mean {comp[k]['mean_deg']:.5f} deg")
             for k in comp)),
         f"quantisation   {stat('quantisation')}",

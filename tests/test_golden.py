@@ -92,8 +92,9 @@ def test_random_triangles_do_not_saturate(cfg):
     assert _quantisation(frame, cfg).max() < 0.5
 
 
+@pytest.mark.parametrize("g", [0, 8])
 @pytest.mark.parametrize("p", [1, 2, 4])
-def test_vectorised_recurrence_equals_a_scalar_loop(p):
+def test_vectorised_recurrence_equals_a_scalar_loop(p, g):
     """run_arcs (prefix-sliced numpy, phases interleaved) against a plain
     Python loop per pixel of the same integer arithmetic."""
     rng = np.random.default_rng(p)
@@ -107,11 +108,11 @@ def test_vectorised_recurrence_equals_a_scalar_loop(p):
     kp = k.mul(k.one_minus_quarter()).times_pow2(2) if p > 1 else k
     for _ in range(int(np.log2(p)) - 1):
         kp = kp.mul(kp.one_minus_quarter()).times_pow2(2)
-    got = run_arcs(n, n0, d1, Form.DIFFERENCE, k, kp, p, FixedOps(frac, "half_up"))
+    got = run_arcs(n, n0, d1, Form.DIFFERENCE, k, kp, p, FixedOps(frac, "half_up", g))
     want = difference_arcs(
         n.tolist(), n0.tolist(), d1.tolist(),
         list(zip(k.mant.tolist(), k.exp.tolist(), strict=True)),
-        list(zip(kp.mant.tolist(), kp.exp.tolist(), strict=True)), p)
+        list(zip(kp.mant.tolist(), kp.exp.tolist(), strict=True)), p, g)
     np.testing.assert_array_equal(got, np.array(want, dtype=np.int64).reshape(-1, 3))
 
 
