@@ -88,13 +88,14 @@ def main():
             ax.semilogy(rows[:, 0], rows[:, 2], "^:", label="mean")
             ax.axvline(getattr(base.formats, key), color="grey", lw=1)
             ax.set_title(f"{name}: {key}", fontsize=10)
-            ax.set_xlabel(f"formats.{key} (others at defaults; grey: default)")
+            ax.set_xlabel(f"formats.{key}")
             ax.grid(True, which="both", alpha=0.3)
             if c == 0:
                 ax.set_ylabel("quantisation error (deg)")
             if r == 0 and c == 0:
                 ax.legend()
-    fig.suptitle("Quantisation error (fixed point vs float64 algorithm) against word lengths")
+    fig.suptitle("Quantisation error (fixed point vs float64 algorithm) against each word "
+                 "length, the others at their defaults (grey line: the default)")
     fig.tight_layout()
     fig.savefig(args.out / "word_lengths.png", dpi=90)
     print(f"wrote {args.out}/word_lengths.png and word_lengths.json")
