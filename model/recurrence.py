@@ -73,6 +73,8 @@ class FixedOps:
         self.frac = frac
         self.rounding = Rounding(rounding)
         self.diff_guard = diff_guard
+        self._half_g = 0 if self.rounding is Rounding.TRUNCATE or not diff_guard else (
+            1 << (diff_guard - 1))
 
     def widen(self, d):
         """A difference at the state's LSB, in D's format."""
@@ -105,7 +107,11 @@ class FixedOps:
             kn = (p + k[:, 2:3]) >> s
         d = d - kn
         g = self.diff_guard
-        return n + (shift_round(d, g, self.rounding) if g else d), d
+        if g == 0:
+            return n + d, d
+        if self.rounding is Rounding.CONVERGENT:
+            return n + shift_round(d, g, self.rounding), d
+        return n + ((d + self._half_g) >> g), d
 
     def direct_step(self, n, prev, c2):
         return shift_round(c2[:, None] * n, self.frac, self.rounding) - prev, n
