@@ -15,6 +15,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .errors import InputError, read_input
 from .fixed import FixedFormat, Rounding, WidthError, check_width
 
 __all__ = ["ConfigError", "Mode", "SetupFormula", "Form", "StartStep", "PipelineConfig"]
@@ -25,7 +26,7 @@ COORD_INT_BITS = 12
 OFFSET_RECIP_BITS = 40
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A configuration value is missing, mistyped or impossible."""
 
 
@@ -277,10 +278,7 @@ class PipelineConfig:
     @classmethod
     def load(cls, path: str | Path) -> PipelineConfig:
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as e:
-            raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
+        text = read_input(path, ConfigError)
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:

@@ -22,14 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from .config import COORD_INT_BITS
+from .errors import InputError, read_input
 
 __all__ = ["InputError", "ScreenTriangles", "uv_sphere", "default_scene", "load_triangles"]
 
 MAX_SCREEN = 1 << COORD_INT_BITS
-
-
-class InputError(ValueError):
-    """Bad input: the message names the file, the place and the problem."""
 
 
 @dataclass(frozen=True)
@@ -138,10 +135,7 @@ def check_normals(normals, path, where_of):
 def load_triangles(path: str | Path) -> ScreenTriangles:
     """Read a ``--triangles`` JSON file, validating every field."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"{path}: cannot read ({e.strerror})") from None
+    text = read_input(path)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:

@@ -12,8 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from arcshade.model.config import ConfigError, PipelineConfig
-from arcshade.model.scenes import InputError, default_scene, load_triangles
+from arcshade.model.config import PipelineConfig
+from arcshade.model.errors import InputError
+from arcshade.model.scenes import default_scene, load_triangles
 
 from arcshade import __version__
 
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(["run", *(argv or sys.argv[1:])])
     try:
         return {"run": _cmd_run, "bounds": _cmd_bounds, "config": _cmd_config}[command](args)
-    except (InputError, ConfigError) as e:
+    except InputError as e:
         print(f"arcshade: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as e:

@@ -111,18 +111,24 @@ BAD_TRIANGLES = [
 ]
 
 
-@pytest.mark.parametrize("text,message", BAD_TRIANGLES)
-def test_bad_triangles_file(tmp_path, text, message):
-    f = tmp_path / "bad.json"
+def assert_refused(tmp_path, option, name, text, message):
+    """The run refuses the file: one line naming it and the problem, exit
+    status 2, no traceback, no output folder and no staging folder."""
+    f = tmp_path / name
     f.write_text(text)
     out = tmp_path / "out"
-    p = run_cli("run", "--triangles", str(f), "--out", str(out))
-    assert p.returncode == 2
+    p = run_cli("run", option, str(f), "--out", str(out))
+    assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in p.stderr
     assert str(f) in lines[0] and message in lines[0], lines[0]
     assert not out.exists()
-    assert list(tmp_path.iterdir()) == [f]  # no staging folder left behind
+    assert list(tmp_path.iterdir()) == [f]
+
+
+@pytest.mark.parametrize("text,message", BAD_TRIANGLES)
+def test_bad_triangles_file(tmp_path, text, message):
+    assert_refused(tmp_path, "--triangles", "bad.json", text, message)
 
 
 BAD_CONFIGS = [
@@ -140,15 +146,14 @@ BAD_CONFIGS = [
 
 @pytest.mark.parametrize("text,message", BAD_CONFIGS)
 def test_bad_config_file(tmp_path, text, message):
-    f = tmp_path / "bad.toml"
-    f.write_text(text)
-    out = tmp_path / "out"
-    p = run_cli("run", "--config", str(f), "--out", str(out))
-    assert p.returncode == 2, p.stderr
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in p.stderr
-    assert str(f) in lines[0] and message in lines[0], lines[0]
-    assert not out.exists()
+    assert_refused(tmp_path, "--config", "bad.toml", text, message)
+
+
+def test_binary_file_is_one_line(tmp_path):
+    f = tmp_path / "bad.json"
+    f.write_bytes(b"\xff\xfe\x00")
+    p = run_cli("run", "--triangles", str(f), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and "not UTF-8" in p.stderr
 
 
 def test_missing_file_is_one_line(tmp_path):
