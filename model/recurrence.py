@@ -23,7 +23,7 @@ import numpy as np
 from .config import Form
 from .fixed import Rounding, shift_round
 
-__all__ = ["FloatOps", "FixedOps", "run_arcs"]
+__all__ = ["FloatOps", "FixedOps", "arc_prologue", "phase_states", "run_arcs"]
 
 
 class FloatOps:
@@ -117,6 +117,37 @@ class FixedOps:
         return shift_round(c2[:, None] * n, self.frac, self.rounding) - prev, n
 
 
+def arc_prologue(n0, d1, form: Form, coef1, lookahead: int, ops) -> np.ndarray:
+    """The first ``2 p`` values of every arc, by the one-step recurrence.
+
+    This is the span start's feed-forward chain in hardware: it hands the
+    span unit ``N(0) .. N(2p-1)``, from which the ``p`` phases start.
+
+    Returns
+    -------
+    (A, 2p, L) array of ``ops.dtype``
+    """
+    step = ops.diff_step if form is Form.DIFFERENCE else ops.direct_step
+    c1 = ops.prepare(coef1, form)
+    cur = n0
+    first = [cur]
+    state = (cur + d1, ops.widen(d1) if form is Form.DIFFERENCE else cur)
+    for t in range(1, 2 * lookahead):
+        first.append(state[0])
+        if t < 2 * lookahead - 1:
+            state = step(state[0], state[1], c1)
+    return np.stack(first, axis=1)
+
+
+def phase_states(first, form: Form, ops):
+    """Each phase's starting state from the prologue ``(A, 2p, L)``: the
+    values ``N(p + j)`` and, for the difference form, ``N(p + j) - N(j)`` in
+    ``D``'s format (for the direct form ``N(j)``). Two ``(A, p, L)`` arrays."""
+    p = first.shape[1] // 2
+    hi, lo = first[:, p:], first[:, :p]
+    return hi, (ops.widen(hi - lo) if form is Form.DIFFERENCE else lo)
+
+
 def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops, want=None) -> np.ndarray:
     """All values of many arcs.
 
@@ -165,30 +196,18 @@ def run_arcs(n, n0, d1, form: Form, coef1, coefp, lookahead: int, ops, want=None
 
     step = ops.diff_step if form is Form.DIFFERENCE else ops.direct_step
     p = lookahead
-    c1 = ops.take(ops.prepare(coef1, form), order)
-
-    # one-step recurrence for N(0) .. N(2p-1)
-    cur = n0[order]
-    put(0, cur)
-    first = [cur]
-    state = (cur + d1[order], ops.widen(d1[order]) if form is Form.DIFFERENCE else cur)
-    for t in range(1, min(2 * p, steps)):
-        a, b = state[0][: m[t]], state[1][: m[t]]
-        put(t, a)
-        first.append(a)
-        if t < 2 * p - 1:
-            state = step(a, b, c1[: m[t]])
+    first = arc_prologue(n0[order], d1[order], form, ops.take(coef1, order), p, ops)
+    for t in range(min(2 * p, steps)):
+        put(t, first[: m[t], t])
 
     if steps > 2 * p:
-        # p interleaved phases: phase j holds N(p + j) and N(j) (or their
-        # difference), each row of the state one (arc, phase) pair
-        cp = c1 if p == 1 else ops.take(ops.prepare(coefp, form), order)
-        cp = np.repeat(cp, p, axis=0)
+        # p interleaved phases, each row of the state one (arc, phase) pair
         live = m[2 * p]
-        hi = np.stack([first[p + j][:live] for j in range(p)], axis=1)
-        lo = np.stack([first[j][:live] for j in range(p)], axis=1)
+        cp = ops.prepare(ops.take(coef1 if p == 1 else coefp, order[:live]), form)
+        cp = np.repeat(cp, p, axis=0)
+        hi, lo = phase_states(first[:live], form, ops)
         a = hi.reshape(live * p, lanes)
-        b = (ops.widen(hi - lo) if form is Form.DIFFERENCE else lo).reshape(live * p, lanes)
+        b = lo.reshape(live * p, lanes)
         for t0 in range(2 * p, steps, p):
             rows = m[t0] * p
             a, b = step(a[:rows], b[:rows], cp[:rows])

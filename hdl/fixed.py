@@ -1,0 +1,67 @@
+"""Fixed-point helpers for Amaranth, on the golden model's own definitions.
+
+The formats (:class:`~arcshade.model.fixed.FixedFormat`), rounding modes
+(:class:`~arcshade.model.fixed.Rounding`) and overflow modes
+(:class:`~arcshade.model.fixed.Overflow`) are the model's; these functions
+build the Amaranth expressions that behave exactly like the model's integer
+functions of the same names (``shift_round``, ``FixedFormat.fit``), so that
+the RTL and the golden model cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from amaranth.hdl import Const, Mux, Shape, Value, signed, unsigned
+
+from arcshade.model.fixed import FixedFormat, Overflow, Rounding
+
+__all__ = ["fixed_shape", "shift_round", "fit", "FixedFormat", "Overflow", "Rounding"]
+
+
+def fixed_shape(fmt: FixedFormat) -> Shape:
+    """The Amaranth shape of a format's integer words."""
+    return signed(fmt.width) if fmt.signed else unsigned(fmt.width)
+
+
+def shift_round(v: Value, shift, rounding: Rounding) -> Value:
+    """``v * 2**-shift`` rounded, as :func:`arcshade.model.fixed.shift_round`.
+
+    ``shift`` is a Python int (a constant shift: wiring plus one adder) or an
+    unsigned :class:`~amaranth.hdl.Value` (a barrel shifter). Signed ``v``
+    shifts arithmetically (floor), like the model's int64 ``>>``.
+    """
+    v = Value.cast(v)
+    rounding = Rounding(rounding)
+    if isinstance(shift, int):
+        if shift == 0:
+            return v
+        if rounding is Rounding.TRUNCATE:
+            return v >> shift
+        # floor((v + 2**(s-1)) / 2**s) == floor((floor(v / 2**(s-1)) + 1) / 2)
+        t = v >> (shift - 1)
+        if rounding is Rounding.HALF_UP:
+            return (t + 1) >> 1
+        sticky = (v & Const((1 << (shift - 1)) - 1, shift)) != 0 if shift > 1 else Const(0)
+        q = t >> 1
+        return q + (t[0] & (sticky | q[0]))
+    s = Value.cast(shift)
+    if rounding is Rounding.TRUNCATE:
+        return v >> s
+    sm1 = (s - 1)[: len(s)]  # unused when s == 0
+    t = v >> sm1
+    if rounding is Rounding.HALF_UP:
+        rounded = (t + 1) >> 1
+    else:
+        sticky = (t << sm1) != v
+        q = t >> 1
+        rounded = q + (t[0] & (sticky | q[0]))
+    return Mux(s == 0, v, rounded)
+
+
+def fit(v: Value, fmt: FixedFormat, overflow: Overflow = Overflow.SATURATE) -> Value:
+    """``v`` brought into ``fmt``'s range, as ``FixedFormat.fit``: the low
+    ``fmt.width`` bits (wrap) or the nearest end of the range (saturate)."""
+    v = Value.cast(v)
+    if Overflow(overflow) is Overflow.SATURATE:
+        v = Mux(v > fmt.max_int, fmt.max_int, Mux(v < fmt.min_int, fmt.min_int, v))
+    low = v.as_unsigned()[: fmt.width]
+    return low.as_signed() if fmt.signed else low

@@ -1,0 +1,134 @@
+"""Stream payloads of the pipeline, as :mod:`amaranth.lib.data` layouts.
+
+Every layout is derived from a :class:`~arcshade.model.config.PipelineConfig`
+so that its widths follow the configured formats. ``docs/rtl.md`` draws them.
+"""
+
+from __future__ import annotations
+
+from amaranth.hdl import Shape, signed, unsigned
+from amaranth.lib import data
+
+from arcshade.model.config import COORD_INT_BITS, Form, PipelineConfig
+from arcshade.model.fixed import FixedFormat
+
+from .fixed import fixed_shape
+
+__all__ = [
+    "LANES",
+    "TRI_BITS",
+    "SHIFT_BITS",
+    "state_format",
+    "diff_format",
+    "lanes_of",
+    "span_start_layout",
+    "pixel_layout",
+    "pack",
+    "unpack",
+]
+
+#: lanes of a normal (x, y, z)
+LANES = 3
+#: width of a triangle index
+TRI_BITS = 20
+#: width of a coefficient's right shift (0 .. 62)
+SHIFT_BITS = 6
+#: pixel coordinates: signed, one bit more than the screen coordinates
+PIXEL_BITS = COORD_INT_BITS + 2
+
+
+def state_format(cfg: PipelineConfig) -> FixedFormat:
+    """Normals, edge and span state: ``sfix(1, state_frac)``."""
+    return cfg.formats.state
+
+
+def diff_format(cfg: PipelineConfig) -> FixedFormat:
+    """The difference ``D`` of the difference form."""
+    f = cfg.formats
+    return FixedFormat(True, 2, f.state_frac + f.diff_guard_bits)
+
+
+def lanes_of(fmt: FixedFormat) -> data.ArrayLayout:
+    return data.ArrayLayout(fixed_shape(fmt), LANES)
+
+
+def coef_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """A recurrence coefficient: ``k`` as mantissa and right shift (the shift
+    already includes ``diff_guard_bits``), or ``2 cos phi`` for the direct
+    form."""
+    if cfg.method.form is Form.DIRECT:
+        return data.StructLayout({"c2": signed(cfg.formats.state_frac + 3)})
+    return data.StructLayout({"mant": unsigned(cfg.formats.coef_bits),
+                              "shift": unsigned(SHIFT_BITS)})
+
+
+def span_start_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """What the row unit hands the span unit for one row.
+
+    tri, y : the triangle and the row
+    x : the first covered pixel (``lo``; may be left of the screen)
+    steps : pixels to step (``> 0``); hidden : of those, how many are off
+        screen to the left (stepped, not output)
+    init : ``N(0) .. N(2p-1)``, state words
+    phase : per phase ``j`` the difference ``N(p+j) - N(j)`` (``D`` format)
+        or, for the direct form, ``N(j)``
+    coef : the phases' coefficient ``k_p`` (or ``2 cos(p phi)``)
+    """
+    p = cfg.method.lookahead
+    st = state_format(cfg)
+    ph = diff_format(cfg) if cfg.method.form is Form.DIFFERENCE else st
+    return data.StructLayout({
+        "tri": unsigned(TRI_BITS),
+        "y": signed(PIXEL_BITS),
+        "x": signed(PIXEL_BITS),
+        "steps": unsigned(PIXEL_BITS),
+        "hidden": unsigned(PIXEL_BITS),
+        "init": data.ArrayLayout(lanes_of(st), 2 * p),
+        "phase": data.ArrayLayout(lanes_of(ph), p),
+        "coef": coef_layout(cfg),
+    })
+
+
+def pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """A pixel record: triangle, position and the output normal
+    ``sfix(1, normal_frac)`` per lane."""
+    return data.StructLayout({
+        "tri": unsigned(TRI_BITS),
+        "x": signed(PIXEL_BITS),
+        "y": signed(PIXEL_BITS),
+        "normal": lanes_of(cfg.formats.normal),
+    })
+
+
+def _width(shape) -> int:
+    return shape.size if isinstance(shape, data.Layout) else Shape.cast(shape).width
+
+
+def pack(shape, value) -> int:
+    """The bit pattern of ``value`` (nested dicts and lists of ints) in
+    ``shape`` (a layout or a plain shape), as a Python int."""
+    if isinstance(shape, data.StructLayout):
+        word = 0
+        for name, field in shape:
+            word |= pack(field.shape, value[name]) << field.offset
+        return word
+    if isinstance(shape, data.ArrayLayout):
+        size = _width(shape.elem_shape)
+        word = 0
+        for k in range(shape.length):
+            word |= pack(shape.elem_shape, value[k]) << (k * size)
+        return word
+    return int(value) & ((1 << _width(shape)) - 1)
+
+
+def unpack(shape, word: int):
+    """The inverse of :func:`pack`: nested dicts and lists of ints, signed
+    fields sign-extended."""
+    if isinstance(shape, data.StructLayout):
+        return {name: unpack(field.shape, word >> field.offset) for name, field in shape}
+    if isinstance(shape, data.ArrayLayout):
+        size = _width(shape.elem_shape)
+        return [unpack(shape.elem_shape, word >> (k * size)) for k in range(shape.length)]
+    s = Shape.cast(shape)
+    v = word & ((1 << s.width) - 1)
+    return v - (1 << s.width) if s.signed and v >> (s.width - 1) else v

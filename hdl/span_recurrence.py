@@ -1,0 +1,161 @@
+"""The span unit: one normal per clock along a row, by the arc recurrence."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Signal, signed, unsigned
+from amaranth.lib import stream, wiring
+from amaranth.lib.wiring import In, Out
+
+from arcshade.model.config import Form, PipelineConfig
+from arcshade.model.fixed import Overflow
+
+from .fixed import fit, shift_round
+from .records import LANES, PIXEL_BITS, lanes_of, pixel_layout, span_start_layout, state_format
+
+__all__ = ["SpanRecurrence"]
+
+
+class SpanRecurrence(wiring.Component):
+    """Steps a span's normals, one pixel per clock, and emits pixel records.
+
+    The recurrence is split into ``p = method.lookahead`` interleaved phases
+    (see :mod:`arcshade.model.recurrence`): step ``t`` for ``t >= 2p`` is
+    computed from step ``t - p`` through a loop of ``p`` registers, so the
+    loop-carried multiply has ``p`` clock cycles while the output advances one
+    pixel per clock, in order.
+
+    Timing (with ``o.ready`` high): a span start accepted in cycle ``c`` has
+    its step ``t`` in cycle ``c + 1 + t``; the next span is accepted in the
+    cycle of the last step, so spans follow without a bubble; a visible
+    pixel leaves ``timing.pixel_latency`` cycles after its step. When
+    ``o.ready`` is low the whole unit holds.
+
+    Parameters
+    ----------
+    cfg : PipelineConfig
+        Formats, recurrence form, lookahead and output latency.
+
+    Members
+    -------
+    i : ``In(stream.Signature(span_start_layout(cfg)))``
+        Span starts from the row unit.
+    o : ``Out(stream.Signature(pixel_layout(cfg)))``
+        Pixel records, in stream order.
+    """
+
+    def __init__(self, cfg: PipelineConfig):
+        if cfg.timing.pixel_latency < 1:
+            raise ValueError("the span unit needs timing.pixel_latency >= 1")
+        self.cfg = cfg
+        super().__init__({
+            "i": In(stream.Signature(span_start_layout(cfg))),
+            "o": Out(stream.Signature(pixel_layout(cfg))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg = self.cfg
+        f = cfg.formats
+        p = cfg.method.lookahead
+        rnd = f.rounding
+        direct = cfg.method.form is Form.DIRECT
+        lat = cfg.timing.pixel_latency
+        st = state_format(cfg)
+        start_layout = span_start_layout(cfg)
+        pix = pixel_layout(cfg)
+
+        # -- output pipeline: `lat` stages; everything holds when it is full
+        valid = [Signal(name=f"out_valid_{k}") for k in range(lat)]
+        out = [Signal(pix, name=f"out_{k}") for k in range(lat)]
+        advance = Signal()
+        m.d.comb += [
+            advance.eq(~valid[-1] | self.o.ready),
+            self.o.valid.eq(valid[-1]),
+            self.o.payload.eq(out[-1]),
+        ]
+
+        # -- the current span and its step
+        cur = Signal(start_layout)
+        busy = Signal()
+        t = Signal(unsigned(PIXEL_BITS))
+        last = Signal()
+        take = Signal()
+        m.d.comb += [
+            last.eq(busy & (t == cur.steps - 1)),
+            take.eq(advance & (~busy | last)),
+            self.i.ready.eq(take),
+        ]
+
+        # -- the loop: n, d hold step t (d: the phase's difference, or N(t-p))
+        n = Signal(lanes_of(st))
+        d = Signal(start_layout["phase"].shape.elem_shape)
+        coef = cur.coef
+        factor = coef.c2 if direct else coef.mant
+
+        def product(n_lanes):
+            return [n_lanes[k] * factor for k in range(LANES)]
+
+        def update(n_lanes, d_lanes, prods):
+            """Step ``t -> t + p`` of one phase."""
+            new_n, new_d = [], []
+            for k in range(LANES):
+                if direct:
+                    new_n.append(shift_round(prods[k], f.state_frac, rnd) - d_lanes[k])
+                    new_d.append(n_lanes[k])
+                else:
+                    dk = d_lanes[k] - shift_round(prods[k], coef.shift, rnd)
+                    new_d.append(dk)
+                    new_n.append(n_lanes[k] + shift_round(dk, f.diff_guard_bits, rnd))
+            return new_n, new_d
+
+        if p == 1:
+            nxt_n, nxt_d = update(n, d, product(n))
+        else:
+            # p - 1 registers between the multiplier and the update
+            stages = []
+            for s in range(p - 1):
+                sn = Signal(lanes_of(st), name=f"loop_n_{s}")
+                sd = Signal(d.shape(), name=f"loop_d_{s}")
+                sp = [Signal(signed(len(n[0]) + len(factor) + 1), name=f"loop_p_{s}_{k}")
+                      for k in range(LANES)]
+                stages.append((sn, sd, sp))
+            with m.If(advance):
+                sn, sd, sp = stages[0]
+                m.d.sync += [sn.eq(n), sd.eq(d)]
+                m.d.sync += [sp[k].eq(v) for k, v in enumerate(product(n))]
+                for (an, ad, ap), (bn, bd, bp) in zip(stages, stages[1:], strict=False):
+                    m.d.sync += [bn.eq(an), bd.eq(ad)] + [bp[k].eq(ap[k]) for k in range(LANES)]
+            ln, ld, lp = stages[-1]
+            nxt_n, nxt_d = update(ln, ld, lp)
+
+        with m.If(advance):
+            # emit step t into the output pipeline
+            m.d.sync += valid[0].eq(busy & (t >= cur.hidden))
+            m.d.sync += [
+                out[0].tri.eq(cur.tri),
+                out[0].y.eq(cur.y),
+                out[0].x.eq(cur.x + t),
+            ]
+            for k in range(LANES):
+                m.d.sync += out[0].normal[k].eq(
+                    fit(shift_round(n[k], f.guard_bits, rnd), f.normal, Overflow.SATURATE))
+            for a in range(1, lat):
+                m.d.sync += [valid[a].eq(valid[a - 1]), out[a].eq(out[a - 1])]
+
+            with m.If(take & self.i.valid):
+                m.d.sync += [cur.eq(self.i.payload), busy.eq(1), t.eq(0),
+                             n.eq(self.i.payload.init[0])]
+            with m.Elif(busy & ~last):
+                m.d.sync += t.eq(t + 1)
+                with m.Switch(t + 1):
+                    for j in range(1, 2 * p):
+                        with m.Case(j):
+                            m.d.sync += n.eq(cur.init[j])
+                            if j >= p:
+                                m.d.sync += d.eq(cur.phase[j - p])
+                    with m.Default():
+                        m.d.sync += [n[k].eq(nxt_n[k]) for k in range(LANES)]
+                        m.d.sync += [d[k].eq(nxt_d[k]) for k in range(LANES)]
+            with m.Elif(last):
+                m.d.sync += busy.eq(0)
+        return m

@@ -1,0 +1,92 @@
+"""The Amaranth fixed-point helpers against the golden model's functions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from amaranth.hdl import Module, Signal, signed, unsigned
+from amaranth.sim import Simulator
+
+from arcshade.hdl.fixed import fit, shift_round
+from arcshade.model.fixed import FixedFormat, Overflow, Rounding
+from arcshade.model.fixed import shift_round as model_shift_round
+
+
+def evaluate(build, inputs: dict, cases: list[dict]):
+    """Evaluate a combinational expression for many input assignments."""
+    m = Module()
+    out = build(m)
+    results = []
+
+    async def tb(ctx):
+        for case in cases:
+            for name, sig in inputs.items():
+                ctx.set(sig, case[name])
+            results.append(ctx.get(out))
+
+    sim = Simulator(m)
+    sim.add_testbench(tb)
+    sim.run()
+    return results
+
+
+def cases_with_ties(rng, count, width, max_shift):
+    v = rng.integers(-(1 << (width - 1)), 1 << (width - 1), size=count)
+    s = rng.integers(0, max_shift + 1, size=count)
+    # force exact ties and near ties on a third of the cases
+    tie = rng.uniform(size=count) < 0.33
+    k = rng.integers(-(1 << (width - max_shift - 2)), 1 << (width - max_shift - 2), size=count)
+    tv = (2 * k + 1) << np.maximum(s - 1, 0)
+    v = np.where(tie & (s > 0), tv + rng.integers(-1, 2, size=count), v)
+    return [{"v": int(a), "s": int(b)} for a, b in zip(v, s, strict=True)]
+
+
+@pytest.mark.parametrize("rounding", list(Rounding))
+def test_variable_shift_round_matches_model(rounding):
+    rng = np.random.default_rng(1)
+    v = Signal(signed(40))
+    s = Signal(unsigned(5))
+
+    def build(m):
+        out = Signal(signed(41))
+        m.d.comb += out.eq(shift_round(v, s, rounding))
+        return out
+
+    cases = cases_with_ties(rng, 1500, 40, 31)
+    got = evaluate(build, {"v": v, "s": s}, cases)
+    want = [int(model_shift_round(np.int64(c["v"]), c["s"], rounding)) for c in cases]
+    assert got == want
+
+
+@pytest.mark.parametrize("rounding", list(Rounding))
+@pytest.mark.parametrize("shift", [0, 1, 2, 7, 23])
+def test_constant_shift_round_matches_model(rounding, shift):
+    rng = np.random.default_rng(shift)
+    v = Signal(signed(36))
+
+    def build(m):
+        out = Signal(signed(37))
+        m.d.comb += out.eq(shift_round(v, shift, rounding))
+        return out
+
+    cases = [{"v": c["v"]} for c in cases_with_ties(rng, 400, 36, shift)]
+    got = evaluate(build, {"v": v}, cases)
+    want = [int(model_shift_round(np.int64(c["v"]), shift, rounding)) for c in cases]
+    assert got == want
+
+
+@pytest.mark.parametrize("fmt", [FixedFormat(True, 1, 6), FixedFormat(False, 3, 2)])
+@pytest.mark.parametrize("overflow", list(Overflow))
+def test_fit_matches_model(fmt, overflow):
+    v = Signal(signed(14))
+
+    def build(m):
+        out = Signal(signed(fmt.width + 1))
+        m.d.comb += out.eq(fit(v, fmt, overflow))
+        return out
+
+    values = list(range(-(1 << 13), 1 << 13, 7)) + [fmt.min_int, fmt.max_int,
+                                                   fmt.min_int - 1, fmt.max_int + 1]
+    got = evaluate(build, {"v": v}, [{"v": x} for x in values])
+    want = fmt.fit(np.array(values), overflow).tolist()
+    assert got == want
