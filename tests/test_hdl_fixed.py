@@ -4,30 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from amaranth.hdl import Module, Signal, signed, unsigned
-from amaranth.sim import Simulator
+from amaranth.hdl import Signal, signed, unsigned
 
 from arcshade.hdl.fixed import fit, shift_round
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 from arcshade.model.fixed import shift_round as model_shift_round
 
-
-def evaluate(build, inputs: dict, cases: list[dict]):
-    """Evaluate a combinational expression for many input assignments."""
-    m = Module()
-    out = build(m)
-    results = []
-
-    async def tb(ctx):
-        for case in cases:
-            for name, sig in inputs.items():
-                ctx.set(sig, case[name])
-            results.append(ctx.get(out))
-
-    sim = Simulator(m)
-    sim.add_testbench(tb)
-    sim.run()
-    return results
+from .rtl_util import evaluate
 
 
 def cases_with_ties(rng, count, width, max_shift):

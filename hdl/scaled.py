@@ -1,0 +1,152 @@
+"""Scaled words in Amaranth: :class:`arcshade.model.fixed.Scaled`, in logic.
+
+Each function builds the combinational logic of the model operation of the
+same name and gives the same integers: a leading-one detector and barrel
+shifters for the normalisation, dividers and a digit-by-digit square root for
+the reciprocal, quotient and root. The model's docstrings state the rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from amaranth.hdl import Const, Module, Mux, Signal, Value, signed, unsigned
+
+from arcshade.model.fixed import Rounding
+
+from .fixed import shift_round
+
+__all__ = ["EXP_BITS", "SValue", "bit_length", "isqrt", "clamp", "node"]
+
+#: width of a scaled word's exponent (values from 2**-256 to 2**255)
+EXP_BITS = 10
+
+
+def node(m: Module, expr, shape=None, name=None) -> Signal:
+    """``expr`` as a combinational signal: keeps expressions shallow."""
+    expr = Value.cast(expr)
+    s = Signal(shape if shape is not None else expr.shape(), name=name)
+    m.d.comb += s.eq(expr)
+    return s
+
+
+def bit_length(v: Value) -> Value:
+    """Bits of unsigned ``v``: the position of its leading one, plus one
+    (a leading-one detector, as a tree of depth log2 of the width)."""
+    v = Value.cast(v).as_unsigned()
+    if len(v) == 1:
+        return v
+    half = 1 << ((len(v) - 1).bit_length() - 1)  # the largest power of 2 below len(v)
+    hi, lo = v[half:], v[:half]
+    return Mux(hi != 0, bit_length(hi) + half, bit_length(lo))
+
+
+def isqrt(m: Module, v: Value) -> Value:
+    """``floor(sqrt(v))`` of unsigned ``v``, two bits per stage."""
+    v = Value.cast(v).as_unsigned()
+    width = len(v) + (len(v) & 1)
+    half = width // 2
+    rem = Const(0, half + 2)
+    root = Const(0, half)
+    for i in reversed(range(0, width, 2)):
+        rem = ((rem << 2) | v[i : i + 2])[: half + 2]
+        trial = ((root << 2) | 1)[: half + 2]
+        ge = node(m, rem >= trial)
+        rem = node(m, Mux(ge, rem - trial, rem)[: half + 2])
+        root = node(m, ((root << 1) | ge)[:half])
+    return root
+
+
+def clamp(v: Value, lo: int, hi: int) -> Value:
+    return Mux(v < lo, lo, Mux(v > hi, hi, v))
+
+
+@dataclass(frozen=True)
+class SValue:
+    """A scaled word: unsigned ``mant`` of ``bits`` bits, signed ``exp``."""
+
+    mant: Value
+    exp: Value
+    bits: int
+
+    @classmethod
+    def from_int(cls, m: Module, v, scale, bits: int) -> SValue:
+        v = node(m, Value.cast(v).as_unsigned())
+        # unsigned minus signed: an exact signed difference
+        sh = bit_length(v) - Const(bits, signed(bits.bit_length() + 1))
+        right = clamp(sh, 0, 62)[:6]
+        left = clamp(-sh, 0, bits)[: bits.bit_length()]
+        sh = node(m, sh)
+        r = node(m, Mux(sh > 0, shift_round(v, right, Rounding.HALF_UP), v << left)[: bits + 1])
+        carry = r[bits]
+        mant = node(m, Mux(carry, r >> 1, r)[:bits])
+        e = (Value.cast(scale) + sh + carry).as_signed()
+        return cls(mant, node(m, Mux(mant == 0, 0, e)[:EXP_BITS].as_signed()), bits)
+
+    @classmethod
+    def const(cls, mant: int, exp: int, bits: int) -> SValue:
+        return cls(Const(mant, bits), Const(exp, signed(EXP_BITS)), bits)
+
+    def _zero_where(self, cond) -> SValue:
+        return SValue(Mux(cond, 0, self.mant)[: self.bits],
+                      Mux(cond, 0, self.exp)[:EXP_BITS].as_signed(), self.bits)
+
+    def mul(self, m: Module, other: SValue) -> SValue:
+        return SValue.from_int(m, self.mant * other.mant, self.exp + other.exp, self.bits)
+
+    def times_pow2(self, n: int) -> SValue:
+        return SValue(self.mant, Mux(self.mant == 0, 0, self.exp + n)[:EXP_BITS].as_signed(),
+                      self.bits)
+
+    def recip(self, m: Module) -> SValue:
+        b = self.bits
+        q = node(m, Const(1 << (2 * b), 2 * b + 1) // Mux(self.mant == 0, 1, self.mant))
+        return SValue.from_int(m, q, -2 * b - self.exp, b)._zero_where(self.mant == 0)
+
+    def div(self, m: Module, other: SValue) -> SValue:
+        b = self.bits
+        q = node(m, (self.mant << b) // Mux(other.mant == 0, 1, other.mant))
+        return SValue.from_int(m, q, self.exp - other.exp - b, b)._zero_where(other.mant == 0)
+
+    def sqrt(self, m: Module) -> SValue:
+        b = self.bits
+        odd = self.exp[0]
+        k = b + (b & 1)
+        v = node(m, ((self.mant << odd) << k)[: 2 * b + 2])
+        e = self.exp - odd - k
+        return SValue.from_int(m, isqrt(m, v), e >> 1, b)
+
+    def one_minus_quarter(self, m: Module) -> SValue:
+        f = self.bits + 2
+        q = node(m, self.times_pow2(-2).to_fixed(f))
+        r = node(m, Const(1 << f, f + 2) - q)
+        return SValue.from_int(m, Mux(r.as_signed() < 0, 0, r)[: f + 1], -f, self.bits)
+
+    def to_fixed(self, frac: int, rounding: Rounding = Rounding.HALF_UP) -> Value:
+        s = self.exp + frac
+        left = clamp(s, 0, 62)[:6]
+        right = clamp(-s, 0, 62)[:6]
+        return Mux(s >= 0, self.mant << left, shift_round(self.mant, right, rounding))
+
+    def scale_fixed(self, v, rounding: Rounding = Rounding.HALF_UP) -> Value:
+        """``v * self`` for signed ``v``, result in ``v``'s format."""
+        p = Value.cast(v).as_signed() * self.mant
+        s = -self.exp
+        left = clamp(-s, 0, 62)[:6]
+        right = clamp(s, 0, 62)[:6]
+        return Mux(s < 0, p << left, shift_round(p, right, rounding))
+
+    def minimum_one(self) -> SValue:
+        b = self.bits
+        one_exp = -(b - 1)
+        above = (self.mant != 0) & ((self.exp > one_exp) |
+                                     ((self.exp == one_exp) & (self.mant > (1 << (b - 1)))))
+        return SValue(Mux(above, 1 << (b - 1), self.mant)[:b],
+                      Mux(above, one_exp, self.exp)[:EXP_BITS].as_signed(), b)
+
+    def is_above_one(self) -> Value:
+        """``self > 1`` (the arcs that ``minimum_one`` clamps)."""
+        b = self.bits
+        one_exp = -(b - 1)
+        return (self.mant != 0) & ((self.exp > one_exp) |
+                                   ((self.exp == one_exp) & (self.mant > (1 << (b - 1)))))

@@ -1,0 +1,34 @@
+"""Evaluating combinational Amaranth expressions in the simulator."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Signal
+from amaranth.sim import Simulator
+
+
+def evaluate(build, inputs: dict, cases: list[dict]):
+    """``build(m)`` returns an output signal (or a list of them) computed
+    from the ``inputs`` signals; the output values for each case."""
+    m = Module()
+    out = build(m)
+    outs = out if isinstance(out, (list, tuple)) else [out]
+    results = []
+
+    async def tb(ctx):
+        for case in cases:
+            for name, sig in inputs.items():
+                ctx.set(sig, case[name])
+            vals = [ctx.get(o) for o in outs]
+            results.append(vals if isinstance(out, (list, tuple)) else vals[0])
+
+    sim = Simulator(m)
+    sim.add_testbench(tb)
+    sim.run()
+    return results
+
+
+def comb(m, expr, shape) -> Signal:
+    """A signal of ``shape`` driven by ``expr``."""
+    s = Signal(shape)
+    m.d.comb += s.eq(expr)
+    return s
