@@ -8,16 +8,29 @@ from amaranth.sim import Simulator
 
 def evaluate(build, inputs: dict, cases: list[dict]):
     """``build(m)`` returns an output signal (or a list of them) computed
-    from the ``inputs`` signals; the output values for each case."""
+    from the ``inputs`` signals; the output values for each case.
+
+    All inputs are driven from one packed word, so that each case settles
+    the logic once.
+    """
     m = Module()
     out = build(m)
     outs = out if isinstance(out, (list, tuple)) else [out]
+    offsets, total = {}, 0
+    for name, sig in inputs.items():
+        offsets[name] = total
+        total += len(sig)
+    packed = Signal(max(total, 1))
+    for name, sig in inputs.items():
+        m.d.comb += sig.eq(packed[offsets[name] : offsets[name] + len(sig)])
     results = []
 
     async def tb(ctx):
         for case in cases:
+            word = 0
             for name, sig in inputs.items():
-                ctx.set(sig, case[name])
+                word |= (int(case[name]) & ((1 << len(sig)) - 1)) << offsets[name]
+            ctx.set(packed, word)
             vals = [ctx.get(o) for o in outs]
             results.append(vals if isinstance(out, (list, tuple)) else vals[0])
 

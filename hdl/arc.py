@@ -1,0 +1,153 @@
+"""The arithmetic of arc setup in logic: :class:`arcshade.model.golden.FixedArith`
+for one arc at a time.
+
+:class:`ArcLogic` builds, into a module, the combinational logic of each
+golden-model operation of the same name (chords, coefficients, the arc start
+series, the prologue chain of the recurrence). Lane vectors are lists of
+three Amaranth values in the state format.
+"""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Mux, Value
+
+from arcshade.model.config import Form, PipelineConfig, SetupFormula
+
+from .fixed import shift_round
+from .records import LANES, SHIFT_BITS
+from .scaled import SValue, clamp, node
+
+__all__ = ["ArcLogic"]
+
+
+class ArcLogic:
+    """Builder of arc arithmetic for ``cfg`` into module ``m``."""
+
+    def __init__(self, m: Module, cfg: PipelineConfig):
+        f = cfg.formats
+        self.m = m
+        self.cfg = cfg
+        self.fs = f.state_frac
+        self.bits = f.coef_bits
+        self.p = f.offset_frac
+        self.g = f.diff_guard_bits
+        self.rnd = f.rounding
+        self.form = cfg.method.form
+        self.setup = cfg.method.setup
+        self.lookahead = cfg.method.lookahead
+        st = f.state
+        self.c6 = int(st.quantise(1.0 / 6.0))
+        self.c45 = int(st.quantise(2.0 / 45.0))
+
+    # -- words ---------------------------------------------------------------
+    def node(self, expr, name=None):
+        return node(self.m, expr, name=name)
+
+    def mul(self, a, b):
+        return self.node(shift_round(a * b, self.fs, self.rnd))
+
+    def dot(self, a, b):
+        return self.node(shift_round(sum(a[k] * b[k] for k in range(LANES)), self.fs, self.rnd))
+
+    def chord_x(self, a, b):
+        d = [self.node(b[k] - a[k]) for k in range(LANES)]
+        return self.node(shift_round(sum(v * v for v in d), self.fs + 1, self.rnd))
+
+    def scaled(self, v, scale) -> SValue:
+        return SValue.from_int(self.m, v, scale, self.bits)
+
+    # -- lengths -------------------------------------------------------------
+    def short_offset(self, d, inv: SValue):
+        return self.node(Mux(inv.is_above_one(), inv.scale_fixed(d, self.rnd), d))
+
+    # -- coefficients -------------------------------------------------------
+    def arc_coefficient(self, x, inv_len: SValue) -> SValue:
+        if self.setup is SetupFormula.CORRECTED:
+            t = self.node(self.mul(x, self.c45) + self.c6)
+            t = self.node(self.mul(x, t) + (1 << self.fs))
+            x = self.mul(x, t)
+        k = self.scaled(x, -self.fs).mul(self.m, inv_len).mul(self.m, inv_len)
+        return k.times_pow2(1)
+
+    def sin2(self, k: SValue) -> SValue:
+        return k.mul(self.m, k.one_minus_quarter(self.m))
+
+    def recurrence_coefficients(self, k: SValue):
+        """``(c1, cp)``: Scaled ``k`` and ``k_p`` (difference form) or the
+        fixed ``2 cos phi`` and ``2 cos(p phi)`` (direct form)."""
+        kp = k
+        for _ in range(self.lookahead.bit_length() - 1):
+            kp = self.sin2(kp).times_pow2(2)
+        if self.form is Form.DIRECT:
+            two = 2 << self.fs
+            return (self.node(two - k.to_fixed(self.fs, self.rnd)),
+                    self.node(two - kp.to_fixed(self.fs, self.rnd)))
+        return k, kp
+
+    def prepare(self, coef):
+        """A loop coefficient as the recurrence consumes it: ``{"mant",
+        "shift"}`` (shift including the difference's guard bits) or
+        ``{"c2"}``."""
+        if self.form is Form.DIRECT:
+            return {"c2": coef}
+        shift = self.node(clamp(-coef.exp - self.g, 0, 62)[:SHIFT_BITS])
+        return {"mant": coef.mant, "shift": shift}
+
+    # -- arc start -----------------------------------------------------------
+    def arc_start(self, na, nb, d, k: SValue, c=None):
+        """``(N0, D1)`` lane vectors of the arc from ``na`` towards ``nb``."""
+        m, fs, p, rnd = self.m, self.fs, self.p, self.rnd
+        if c is None:
+            c = self.dot(na, nb)
+        tang = [self.node(nb[i] - shift_round(c * na[i], fs, rnd)) for i in range(LANES)]
+        tt = self.node(sum(v * v for v in tang))
+        inv_t = self.scaled(tt, -2 * fs).recip(m).sqrt(m)
+        a = self.sin2(k).sqrt(m).mul(m, inv_t)
+        ts = [self.node(a.scale_fixed(tang[i], rnd)) for i in range(LANES)]
+        one_p = 1 << p
+        d = Value.cast(d)
+        g0 = self.scaled(d * d, -2 * p).mul(m, k).times_pow2(-1)
+        g1 = self.scaled(2 * d + one_p, -p).mul(m, k).times_pow2(-1)
+        g2 = self.scaled(d * (d + one_p), -2 * p).mul(m, k).times_pow2(-1)
+        n0 = [self.node(na[i] - g0.scale_fixed(na[i], rnd) + shift_round(d * ts[i], p, rnd))
+              for i in range(LANES)]
+        d1 = [self.node(ts[i] - g2.scale_fixed(ts[i], rnd) - g1.scale_fixed(na[i], rnd))
+              for i in range(LANES)]
+        return n0, d1
+
+    # -- the recurrence's first values -------------------------------------
+    def step(self, n, d, coef):
+        """One step of the recurrence on lanes: ``(N', D')`` (difference:
+        ``D`` in its guarded format; direct: ``D`` is ``N(t-1)``)."""
+        if self.form is Form.DIRECT:
+            return [self.node(shift_round(n[i] * coef["c2"], self.fs, self.rnd) - d[i])
+                    for i in range(LANES)], list(n)
+        nd = [self.node(d[i] - shift_round(n[i] * coef["mant"], coef["shift"], self.rnd))
+              for i in range(LANES)]
+        nn = [self.node(n[i] + shift_round(nd[i], self.g, self.rnd)) for i in range(LANES)]
+        return nn, nd
+
+    def widen(self, v):
+        return self.node(v << self.g) if self.form is Form.DIFFERENCE else v
+
+    def prologue(self, n0, d1, c1):
+        """``N(0) .. N(2p-1)`` by the one-step recurrence, and each phase's
+        starting second word (difference ``N(p+j) - N(j)`` or ``N(j)``)."""
+        p = self.lookahead
+        coef = self.prepare(c1)
+        first = [list(n0)]
+        n = [self.node(n0[i] + d1[i]) for i in range(LANES)]
+        d = [self.widen(d1[i]) if self.form is Form.DIFFERENCE else n0[i] for i in range(LANES)]
+        for t in range(1, 2 * p):
+            first.append(n)
+            if t < 2 * p - 1:
+                n, d = self.step(n, d, coef)
+        phase = []
+        for j in range(p):
+            if self.form is Form.DIFFERENCE:
+                phase.append([self.widen(self.node(first[p + j][i] - first[j][i]))
+                              for i in range(LANES)])
+            else:
+                phase.append(first[j])
+        return first, phase
+

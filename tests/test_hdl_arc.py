@@ -1,0 +1,82 @@
+"""Arc arithmetic in logic (hdl/arc.py) against the golden model's, as
+integers: chords, coefficients, the start series and the prologue chain."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from amaranth.hdl import Signal, signed, unsigned
+
+from arcshade.hdl.arc import ArcLogic
+from arcshade.hdl.scaled import EXP_BITS, SValue
+from arcshade.model.config import PipelineConfig, SetupFormula
+from arcshade.model.fixed import Scaled
+from arcshade.model.golden import FixedArith
+from arcshade.model.recurrence import arc_prologue, phase_states
+
+from .conftest import random_cone_normals
+from .rtl_util import comb, evaluate
+
+CFGS = {
+    "default": PipelineConfig(),
+    "corrected-direct-p4": PipelineConfig().replace(
+        method={"setup": "corrected", "form": "direct", "lookahead": 4}),
+    "narrow-convergent-p1": PipelineConfig().replace(
+        formats={"normal_frac": 10, "guard_bits": 4, "coef_bits": 14, "rounding": "convergent",
+                 "diff_guard_bits": 3}, method={"lookahead": 1}),
+}
+
+
+@pytest.mark.parametrize("name", list(CFGS))
+def test_arc_start_and_prologue_match_model(name):
+    cfg = CFGS[name]
+    f = cfg.formats
+    fa = FixedArith(cfg)
+    rng = np.random.default_rng(len(name))
+    count = 60
+    nrm = random_cone_normals(rng, count, 15.0)
+    st = f.state
+    na = st.quantise(nrm[:, 0])
+    nb = st.quantise(nrm[:, 1])
+    nb[:5] = na[:5]  # identical normals: T = 0
+    d = rng.integers(0, 1 << f.offset_frac, size=count)
+    inv = Scaled.from_float(np.exp(rng.uniform(np.log(1e-3), 0, size=count)), f.coef_bits)
+    inv = inv.where(np.arange(count) % 7 != 0, Scaled.from_float(np.full(count, 3.0), f.coef_bits))
+    # the model, array-at-a-time
+    x = fa.chord_x(na, nb)
+    k = fa.arc_coefficient(x, fa.clamp_step(inv), cfg.method)
+    dd = fa.short_offset(d, inv)
+    n0, d1 = fa.arc_start(na, nb, dd, k, cfg.method)
+    c1, _ = fa.recurrence_coefficients(k, cfg.method)
+    first = arc_prologue(n0, d1, cfg.method.form, c1, cfg.method.lookahead, fa.ops)
+    _, phase = phase_states(first, cfg.method.form, fa.ops)
+    want = np.concatenate([n0, d1, first.reshape(count, -1), phase.reshape(count, -1)], axis=1)
+
+    sw = st.width
+    sa = [Signal(signed(sw), name=f"a{i}") for i in range(3)]
+    sb = [Signal(signed(sw), name=f"b{i}") for i in range(3)]
+    sd = Signal(unsigned(f.offset_frac + 1))
+    sim_, sie = Signal(unsigned(f.coef_bits)), Signal(signed(EXP_BITS))
+
+    def build(m):
+        al = ArcLogic(m, cfg)
+        inv_s = SValue(sim_, sie, f.coef_bits)
+        xk = al.chord_x(sa, sb)
+        kk = al.arc_coefficient(xk, inv_s.minimum_one())
+        o0, o1 = al.arc_start(sa, sb, al.short_offset(sd, inv_s), kk)
+        cc1, _ = al.recurrence_coefficients(kk)
+        fst, ph = al.prologue(o0, o1, cc1)
+        outs = o0 + o1 + [v for lanes in fst for v in lanes] + [v for lanes in ph for v in lanes]
+        return [comb(m, v, signed(64)) for v in outs]
+
+    inputs = {**{f"a{i}": sa[i] for i in range(3)}, **{f"b{i}": sb[i] for i in range(3)},
+              "d": sd, "im": sim_, "ie": sie}
+    cases = [{**{f"a{i}": int(na[c, i]) for i in range(3)},
+              **{f"b{i}": int(nb[c, i]) for i in range(3)},
+              "d": int(d[c]), "im": int(inv.mant[c]), "ie": int(inv.exp[c])} for c in range(count)]
+    got = np.array(evaluate(build, inputs, cases))
+    np.testing.assert_array_equal(got, want)
+
+
+def test_corrected_formula_is_exercised():
+    assert CFGS["corrected-direct-p4"].method.setup is SetupFormula.CORRECTED
