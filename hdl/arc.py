@@ -10,7 +10,6 @@ three Amaranth values in the state format.
 from __future__ import annotations
 
 from amaranth.hdl import Module, Mux, Value
-
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import shift_round
@@ -43,22 +42,26 @@ class ArcLogic:
     def node(self, expr, name=None):
         return node(self.m, expr, name=name)
 
+    def sr(self, v, shift):
+        """``shift_round`` of ``v`` (made a signal first), as a signal."""
+        return self.node(shift_round(self.node(v), shift, self.rnd))
+
     def mul(self, a, b):
-        return self.node(shift_round(a * b, self.fs, self.rnd))
+        return self.sr(a * b, self.fs)
 
     def dot(self, a, b):
-        return self.node(shift_round(sum(a[k] * b[k] for k in range(LANES)), self.fs, self.rnd))
+        return self.sr(sum(a[k] * b[k] for k in range(LANES)), self.fs)
 
     def chord_x(self, a, b):
         d = [self.node(b[k] - a[k]) for k in range(LANES)]
-        return self.node(shift_round(sum(v * v for v in d), self.fs + 1, self.rnd))
+        return self.sr(sum(v * v for v in d), self.fs + 1)
 
     def scaled(self, v, scale) -> SValue:
         return SValue.from_int(self.m, v, scale, self.bits)
 
     # -- lengths -------------------------------------------------------------
     def short_offset(self, d, inv: SValue):
-        return self.node(Mux(inv.is_above_one(), inv.scale_fixed(d, self.rnd), d))
+        return self.node(Mux(inv.is_above_one(), inv.scale_fixed(d, self.rnd, self.m), d))
 
     # -- coefficients -------------------------------------------------------
     def arc_coefficient(self, x, inv_len: SValue) -> SValue:
@@ -99,19 +102,20 @@ class ArcLogic:
         m, fs, p, rnd = self.m, self.fs, self.p, self.rnd
         if c is None:
             c = self.dot(na, nb)
-        tang = [self.node(nb[i] - shift_round(c * na[i], fs, rnd)) for i in range(LANES)]
+        tang = [self.node(nb[i] - self.sr(c * na[i], fs)) for i in range(LANES)]
         tt = self.node(sum(v * v for v in tang))
         inv_t = self.scaled(tt, -2 * fs).recip(m).sqrt(m)
         a = self.sin2(k).sqrt(m).mul(m, inv_t)
-        ts = [self.node(a.scale_fixed(tang[i], rnd)) for i in range(LANES)]
+        ts = [self.node(a.scale_fixed(tang[i], rnd, m)) for i in range(LANES)]
         one_p = 1 << p
         d = Value.cast(d)
         g0 = self.scaled(d * d, -2 * p).mul(m, k).times_pow2(-1)
         g1 = self.scaled(2 * d + one_p, -p).mul(m, k).times_pow2(-1)
         g2 = self.scaled(d * (d + one_p), -2 * p).mul(m, k).times_pow2(-1)
-        n0 = [self.node(na[i] - g0.scale_fixed(na[i], rnd) + shift_round(d * ts[i], p, rnd))
+        n0 = [self.node(na[i] - self.node(g0.scale_fixed(na[i], rnd, m)) + self.sr(d * ts[i], p))
               for i in range(LANES)]
-        d1 = [self.node(ts[i] - g2.scale_fixed(ts[i], rnd) - g1.scale_fixed(na[i], rnd))
+        d1 = [self.node(ts[i] - self.node(g2.scale_fixed(ts[i], rnd, m))
+                        - self.node(g1.scale_fixed(na[i], rnd, m)))
               for i in range(LANES)]
         return n0, d1
 
@@ -120,11 +124,10 @@ class ArcLogic:
         """One step of the recurrence on lanes: ``(N', D')`` (difference:
         ``D`` in its guarded format; direct: ``D`` is ``N(t-1)``)."""
         if self.form is Form.DIRECT:
-            return [self.node(shift_round(n[i] * coef["c2"], self.fs, self.rnd) - d[i])
+            return [self.node(self.sr(n[i] * coef["c2"], self.fs) - d[i])
                     for i in range(LANES)], list(n)
-        nd = [self.node(d[i] - shift_round(n[i] * coef["mant"], coef["shift"], self.rnd))
-              for i in range(LANES)]
-        nn = [self.node(n[i] + shift_round(nd[i], self.g, self.rnd)) for i in range(LANES)]
+        nd = [self.node(d[i] - self.sr(n[i] * coef["mant"], coef["shift"])) for i in range(LANES)]
+        nn = [self.node(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)]
         return nn, nd
 
     def widen(self, v):

@@ -11,7 +11,6 @@ the RTL and the golden model cannot drift apart.
 from __future__ import annotations
 
 from amaranth.hdl import Const, Mux, Shape, Value, signed, unsigned
-
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
 __all__ = ["fixed_shape", "shift_round", "fit", "FixedFormat", "Overflow", "Rounding"]

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from amaranth.hdl import Shape, signed, unsigned
 from amaranth.lib import data
-
 from arcshade.model.config import COORD_INT_BITS, Form, PipelineConfig
 from arcshade.model.fixed import FixedFormat
 

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from amaranth.hdl import Const, Module, Mux, Signal, Value, signed, unsigned
-
+from amaranth.hdl import Const, Module, Mux, Signal, Value, signed
 from arcshade.model.fixed import Rounding
 
 from .fixed import shift_round
@@ -30,7 +29,7 @@ def node(m: Module, expr, shape=None, name=None) -> Signal:
     return s
 
 
-def bit_length(v: Value) -> Value:
+def bit_length(m: Module, v: Value) -> Value:
     """Bits of unsigned ``v``: the position of its leading one, plus one
     (a leading-one detector, as a tree of depth log2 of the width)."""
     v = Value.cast(v).as_unsigned()
@@ -38,7 +37,7 @@ def bit_length(v: Value) -> Value:
         return v
     half = 1 << ((len(v) - 1).bit_length() - 1)  # the largest power of 2 below len(v)
     hi, lo = v[half:], v[:half]
-    return Mux(hi != 0, bit_length(hi) + half, bit_length(lo))
+    return node(m, Mux(hi != 0, bit_length(m, hi) + half, bit_length(m, lo)))
 
 
 def isqrt(m: Module, v: Value) -> Value:
@@ -73,7 +72,7 @@ class SValue:
     def from_int(cls, m: Module, v, scale, bits: int) -> SValue:
         v = node(m, Value.cast(v).as_unsigned())
         # unsigned minus signed: an exact signed difference
-        sh = bit_length(v) - Const(bits, signed(bits.bit_length() + 1))
+        sh = bit_length(m, v) - Const(bits, signed(bits.bit_length() + 1))
         right = clamp(sh, 0, 62)[:6]
         left = clamp(-sh, 0, bits)[: bits.bit_length()]
         sh = node(m, sh)
@@ -128,9 +127,13 @@ class SValue:
         right = clamp(-s, 0, 62)[:6]
         return Mux(s >= 0, self.mant << left, shift_round(self.mant, right, rounding))
 
-    def scale_fixed(self, v, rounding: Rounding = Rounding.HALF_UP) -> Value:
-        """``v * self`` for signed ``v``, result in ``v``'s format."""
+    def scale_fixed(self, v, rounding: Rounding = Rounding.HALF_UP, m: Module | None = None):
+        """``v * self`` for signed ``v``, result in ``v``'s format (with ``m``,
+        the product is a signal of its own: shared subexpressions stay
+        shared)."""
         p = Value.cast(v).as_signed() * self.mant
+        if m is not None:
+            p = node(m, p)
         s = -self.exp
         left = clamp(-s, 0, 62)[:6]
         right = clamp(s, 0, 62)[:6]

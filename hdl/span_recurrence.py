@@ -5,7 +5,6 @@ from __future__ import annotations
 from amaranth.hdl import Module, Signal, signed, unsigned
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-
 from arcshade.model.config import Form, PipelineConfig
 from arcshade.model.fixed import Overflow
 

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from amaranth.sim import Simulator
-
 from arcshade.hdl.records import pack, unpack
 
 __all__ = ["StreamRun", "run_stream"]

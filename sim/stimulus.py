@@ -8,7 +8,6 @@ RTL with the same integers.
 from __future__ import annotations
 
 import numpy as np
-
 from arcshade.model.config import Form, PipelineConfig
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import FixedArith, GoldenResult
@@ -55,3 +54,17 @@ def expected_pixels(frame: Frame, gold: GoldenResult) -> np.ndarray:
     r = frame.raster
     row, x = gold.interp.row, gold.interp.x
     return np.column_stack([r.tri[row], x, r.y[row], gold.raw])
+
+
+def triangle_records(verts, normals, cfg: PipelineConfig) -> list[dict]:
+    """The pipeline's input records for screen-space triangles.
+
+    verts : (T, 3, 2) int64 vertex coordinates (``subpixel_bits`` fraction
+        bits), in input order; normals : (T, 3, 3) float64 unit normals
+    """
+    from arcshade.model.golden import quantise_normals
+
+    q = quantise_normals(normals, cfg)
+    return [{"tri": t, "v": [{"x": int(verts[t, k, 0]), "y": int(verts[t, k, 1])}
+                             for k in range(3)],
+             "n": q[t].tolist()} for t in range(verts.shape[0])]

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
-
 from arcshade.hdl.arc import ArcLogic
 from arcshade.hdl.scaled import EXP_BITS, SValue
 from arcshade.model.config import PipelineConfig, SetupFormula

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
-
 from arcshade.hdl.fixed import fit, shift_round
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 from arcshade.model.fixed import shift_round as model_shift_round

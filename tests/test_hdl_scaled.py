@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
-
 from arcshade.hdl.scaled import EXP_BITS, SValue, isqrt
 from arcshade.model.fixed import Scaled
 from arcshade.model.fixed import isqrt as model_isqrt

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from arcshade.hdl.span_recurrence import SpanRecurrence
 from arcshade.model.config import PipelineConfig
 from arcshade.model.golden import golden

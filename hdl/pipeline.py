@@ -1,0 +1,100 @@
+"""The whole pipeline: triangle records in, pixel records out."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Signal
+from amaranth.lib import stream, wiring
+from amaranth.lib.wiring import In, Out
+from arcshade.model.config import PipelineConfig
+
+from .records import pixel_layout, span_start_layout
+from .row_unit import RowUnit
+from .span_recurrence import SpanRecurrence
+from .timed_queue import TimedQueue
+from .triangle_setup import assign, setup_layout, triangle_layout, triangle_setup
+
+__all__ = ["TriangleSetup", "Pipeline"]
+
+
+class TriangleSetup(wiring.Component):
+    """Accepts a triangle every ``timing.setup_interval`` cycles and forms
+    its setup record (sorted vertices, per-edge recurrences, the polygon's
+    coefficient) in the same cycle; a :class:`TimedQueue` behind it gives the
+    stage its latency ``timing.setup_cycles``.
+
+    Members
+    -------
+    i : ``In(stream.Signature(triangle_layout(cfg)))``
+    o : ``Out(stream.Signature(setup_layout(cfg)))``
+    """
+
+    def __init__(self, cfg: PipelineConfig, height: int):
+        self.cfg = cfg
+        self.height = height
+        super().__init__({
+            "i": In(stream.Signature(triangle_layout(cfg))),
+            "o": Out(stream.Signature(setup_layout(cfg))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        si = self.cfg.timing.setup_interval
+        cool = Signal(range(max(si, 2)))
+        ok = cool == 0
+        m.d.comb += [
+            self.o.valid.eq(self.i.valid & ok),
+            self.i.ready.eq(self.o.ready & ok),
+        ]
+        m.d.comb += assign(self.o.payload, triangle_setup(m, self.cfg, self.i.payload,
+                                                          self.height))
+        with m.If(self.i.valid & self.i.ready):
+            m.d.sync += cool.eq(si - 1)
+        with m.Elif(cool != 0):
+            m.d.sync += cool.eq(cool - 1)
+        return m
+
+
+class Pipeline(wiring.Component):
+    """Triangle setup, row unit and span unit, joined by timed queues, with
+    the schedule of :func:`arcshade.model.cycles.cycle_model`.
+
+    Parameters
+    ----------
+    cfg : PipelineConfig
+    width, height : the screen (elaboration-time constants)
+
+    Members
+    -------
+    i : ``In(stream.Signature(triangle_layout(cfg)))`` -- triangle records
+    o : ``Out(stream.Signature(pixel_layout(cfg)))`` -- pixel records
+    """
+
+    def __init__(self, cfg: PipelineConfig, width: int, height: int):
+        t = cfg.timing
+        if t.row_latency < 2:
+            raise ValueError("the pipeline needs timing.row_latency >= 2")
+        self.cfg = cfg
+        self.width = width
+        self.height = height
+        super().__init__({
+            "i": In(stream.Signature(triangle_layout(cfg))),
+            "o": Out(stream.Signature(pixel_layout(cfg))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg, t = self.cfg, self.cfg.timing
+        m.submodules.setup = setup = TriangleSetup(cfg, self.height)
+        m.submodules.setup_queue = sq = TimedQueue(setup_layout(cfg), t.setup_queue,
+                                                   t.setup_cycles, free_on_read=True)
+        m.submodules.rows = rows = RowUnit(cfg, self.width, self.height)
+        m.submodules.row_queue = rq = TimedQueue(span_start_layout(cfg), t.row_fifo,
+                                                 t.row_latency - 1, free_on_read=False)
+        m.submodules.spans = spans = SpanRecurrence(cfg)
+        wiring.connect(m, wiring.flipped(self.i), setup.i)
+        wiring.connect(m, setup.o, sq.i)
+        wiring.connect(m, sq.o, rows.i)
+        wiring.connect(m, rows.o, rq.i)
+        wiring.connect(m, rq.o, spans.i)
+        wiring.connect(m, spans.o, wiring.flipped(self.o))
+        return m

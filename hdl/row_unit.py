@@ -1,0 +1,290 @@
+"""The row unit: walks a triangle's rows, steps its edge normals, and forms
+each row's span start."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Mux, Signal, Value, signed, unsigned
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.wiring import In, Out
+from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
+
+from .arc import ArcLogic
+from .fixed import shift_round
+from .records import LANES, diff_format, span_start_layout, state_format
+from .scaled import node
+from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
+
+__all__ = ["RowUnit"]
+
+#: the raster's "no bound yet"
+FAR = 1 << 28
+
+
+class RowUnit(wiring.Component):
+    """Issues the rows of set-up triangles, one every ``row_interval``
+    cycles, and a span start for each row with visible pixels.
+
+    Per row it evaluates the three edge functions at the row's pixel centres
+    (the raster of :mod:`arcshade.model.raster`), takes the two active edges'
+    normals from their recurrences, and forms the span's first normal, first
+    step, first ``2p`` values and phase states, as the golden model does.
+
+    Timing (with ``o.ready`` high): a triangle is taken in a cycle when it is
+    offered and the previous triangle's last row was issued at least
+    ``row_interval`` cycles before (one cycle, for a triangle without rows);
+    its row 0 is issued in that cycle, later rows every ``row_interval``
+    cycles. A row with visible pixels is issued only when ``o.ready``.
+
+    Parameters
+    ----------
+    cfg : PipelineConfig
+    width, height : the screen
+
+    Members
+    -------
+    i : ``In(stream.Signature(setup_layout(cfg)))`` -- set-up triangles
+    o : ``Out(stream.Signature(span_start_layout(cfg)))`` -- span starts
+    """
+
+    def __init__(self, cfg: PipelineConfig, width: int, height: int):
+        self.cfg = cfg
+        self.width = width
+        self.height = height
+        super().__init__({
+            "i": In(stream.Signature(setup_layout(cfg))),
+            "o": Out(stream.Signature(span_start_layout(cfg))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg = self.cfg
+        f = cfg.formats
+        p = cfg.method.lookahead
+        ir = cfg.timing.row_interval
+        layout = setup_layout(cfg)
+        st = state_format(cfg)
+        dfmt = diff_format(cfg) if cfg.method.form is Form.DIFFERENCE else st
+
+        # -- control -----------------------------------------------------
+        cur = Signal(layout)
+        busy = Signal()  # rows of `cur` remain
+        r = Signal(unsigned(ROW_BITS))
+        cool = Signal(range(max(ir, 2)))  # cycles until the next take or issue
+        take = Signal()
+        m.d.comb += take.eq(self.i.valid & ~busy & (cool == 0))
+        m.d.comb += self.i.ready.eq(take)
+
+        tri = Signal(layout)  # the triangle of this cycle's row
+        r_now = Signal(unsigned(ROW_BITS))
+        m.d.comb += [tri.eq(Mux(take, self.i.payload, cur)), r_now.eq(Mux(take, 0, r))]
+        has_row = Signal()
+        m.d.comb += has_row.eq((take & (self.i.payload.rows != 0)) | (busy & (cool == 0)))
+
+        # -- edge recurrences: per edge a ring of p (N, D) slots ----------
+        ring_n = [[[Signal(signed(st.width), name=f"e{e}_s{k}_n{i}") for i in range(LANES)]
+                   for k in range(p)] for e in range(3)]
+        ring_d = [[[Signal(signed(dfmt.width), name=f"e{e}_s{k}_d{i}") for i in range(LANES)]
+                   for k in range(p)] for e in range(3)]
+        ring_j = [Signal(range(p + 1), name=f"e{e}_j") for e in range(3)]
+        now_n, now_d, now_j = [], [], []
+        for e in range(3):
+            edge = self.i.payload.edges[e]
+            now_n.append([[node(m, Mux(take, edge.init[k][i], ring_n[e][k][i]))
+                           for i in range(LANES)] for k in range(p)])
+            now_d.append([[node(m, Mux(take, 0, ring_d[e][k][i])) for i in range(LANES)]
+                          for k in range(p)])
+            now_j.append(node(m, Mux(take, 0, ring_j[e])))
+
+        # -- the row's arithmetic, in a block of its own (it changes only
+        # when the row does)
+        m.submodules.logic = logic = RowLogic(cfg, self.width)
+        m.d.comb += [logic.tri.eq(tri), logic.r.eq(r_now)]
+        for e in range(3):
+            m.d.comb += [logic.edge_n[e][i].eq(now_n[e][0][i]) for i in range(LANES)]
+        short_is_1 = logic.short_is_1
+        visible = logic.visible
+        m.d.comb += self.o.payload.eq(logic.record)
+
+        issue = Signal()
+        m.d.comb += [
+            self.o.valid.eq(has_row & visible),
+            issue.eq(has_row & (~visible | self.o.ready)),
+        ]
+
+        # -- state updates --------------------------------------------------
+        with m.If(cool != 0):
+            m.d.sync += cool.eq(cool - 1)
+        with m.If(take):
+            m.d.sync += cur.eq(self.i.payload)
+            with m.If(self.i.payload.rows == 0):
+                m.d.sync += cool.eq(0)
+        with m.If(issue):
+            last = r_now + 1 == tri.rows
+            m.d.sync += [r.eq(r_now + 1), busy.eq(~last), cool.eq(ir - 1)]
+        with m.Elif(take):
+            m.d.sync += [r.eq(0), busy.eq(self.i.payload.rows != 0)]
+
+        # each ring: keep, or advance if its edge served this row
+        for e in range(3):
+            edge = tri.edges[e]
+            if e == 0:
+                served = issue
+            elif e == 1:
+                served = issue & short_is_1
+            else:
+                served = issue & ~short_is_1
+            coef = edge.coef
+            n_s0, d_s0 = now_n[e][0], now_d[e][0]
+            new_n, new_d = [], []
+            for i in range(LANES):
+                if cfg.method.form is Form.DIRECT:
+                    prod = node(m, n_s0[i] * coef.c2)
+                    new_n.append(node(m, shift_round(prod, f.state_frac, f.rounding) - d_s0[i]))
+                    new_d.append(n_s0[i])
+                else:
+                    prod = node(m, n_s0[i] * coef.mant)
+                    dd = node(m, d_s0[i] - shift_round(prod, coef.shift, f.rounding))
+                    new_d.append(dd)
+                    new_n.append(node(m, n_s0[i] + shift_round(dd, f.diff_guard_bits,
+                                                               f.rounding)))
+            j = now_j[e]
+            with m.If(served):
+                for k in range(p - 1):
+                    m.d.sync += [ring_n[e][k][i].eq(now_n[e][k + 1][i]) for i in range(LANES)]
+                    m.d.sync += [ring_d[e][k][i].eq(now_d[e][k + 1][i]) for i in range(LANES)]
+                with m.If(j < p):
+                    # rows p .. 2p-1 come from the prologue, with their phase state
+                    for jj in range(p):
+                        with m.If(j == jj):
+                            m.d.sync += [ring_n[e][p - 1][i].eq(edge.init[jj + p][i])
+                                         for i in range(LANES)]
+                            m.d.sync += [ring_d[e][p - 1][i].eq(edge.phase[jj][i])
+                                         for i in range(LANES)]
+                    m.d.sync += ring_j[e].eq(j + 1)
+                with m.Else():
+                    m.d.sync += [ring_n[e][p - 1][i].eq(new_n[i]) for i in range(LANES)]
+                    m.d.sync += [ring_d[e][p - 1][i].eq(new_d[i]) for i in range(LANES)]
+            with m.Elif(take):
+                for k in range(p):
+                    m.d.sync += [ring_n[e][k][i].eq(now_n[e][k][i]) for i in range(LANES)]
+                    m.d.sync += [ring_d[e][k][i].eq(0) for i in range(LANES)]
+                m.d.sync += ring_j[e].eq(0)
+        return m
+
+
+class RowLogic(wiring.Component):
+    """The arithmetic of one row (combinational): the raster's span, the
+    active edges, the offsets and the span start.
+
+    Members
+    -------
+    tri : ``In(setup_layout(cfg))``; r : ``In(unsigned(ROW_BITS))`` the row
+    edge_n : ``In`` the three edges' normals at the row
+    record : ``Out(span_start_layout(cfg))``; visible, short_is_1 : ``Out(1)``
+    """
+
+    def __init__(self, cfg: PipelineConfig, width: int):
+        self.cfg = cfg
+        self.width = width
+        st = state_format(cfg)
+        super().__init__({
+            "tri": In(setup_layout(cfg)),
+            "r": In(unsigned(ROW_BITS)),
+            "edge_n": In(data.ArrayLayout(data.ArrayLayout(signed(st.width), LANES), 3)),
+            "record": Out(span_start_layout(cfg)),
+            "visible": Out(1),
+            "short_is_1": Out(1),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        cfg = self.cfg
+        f = cfg.formats
+        p = cfg.method.lookahead
+        s = f.subpixel_bits
+        one, half = 1 << s, (1 << s) >> 1
+        al = ArcLogic(m, cfg)
+
+        # -- the row: geometry -------------------------------------------
+        tri = self.tri
+        y = node(m, tri.first_row + self.r)
+        py = node(m, y * one + half)
+        vx = [Value.cast(tri.v[k].x) for k in range(3)]
+        vy = [Value.cast(tri.v[k].y) for k in range(3)]
+        # the raster's edges run around the triangle with its inside on the left
+        ox = [vx[0], node(m, Mux(tri.flip, vx[2], vx[1])), node(m, Mux(tri.flip, vx[1], vx[2]))]
+        oy = [vy[0], node(m, Mux(tri.flip, vy[2], vy[1])), node(m, Mux(tri.flip, vy[1], vy[2]))]
+        lo = Value.cast(-FAR)
+        hi = Value.cast(FAR)
+        flat_out = Value.cast(0)
+        for e in range(3):
+            ax, ay, bx, by = ox[e], oy[e], ox[(e + 1) % 3], oy[(e + 1) % 3]
+            dx, dy = node(m, bx - ax), node(m, by - ay)
+            top_left = (dy < 0) | ((dy == 0) & (dx > 0))
+            thresh = Mux(top_left, 0, 1)
+            alpha = node(m, -(dy * one))
+            beta = node(m, dx * (py - ay) - dy * (half - ax))
+            need = node(m, thresh - beta)
+            safe = node(m, Mux(alpha == 0, 1, alpha))
+            lower = node(m, -((-need) // safe))
+            upper = node(m, need // safe)
+            lo = node(m, Mux((alpha > 0) & (lower > lo), lower, lo))
+            hi = node(m, Mux((alpha < 0) & (upper + 1 < hi), upper + 1, hi))
+            flat_out = flat_out | ((alpha == 0) & (beta < thresh))
+        hi = node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))
+        w = self.width
+        x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
+        x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))
+        visible = node(m, (y >= 0) & (x1 > x0))
+        m.d.comb += self.visible.eq(visible)
+
+        # -- the two active edges ------------------------------------------
+        upper_part = py < tri.mid_y
+        short_is_1 = node(m, upper_part)
+        m.d.comb += self.short_is_1.eq(short_is_1)
+
+        def short_of(values):
+            return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
+
+        long_left = tri.long_left
+        edge_n = [[Value.cast(self.edge_n[e][i]) for i in range(LANES)] for e in range(3)]
+        e_short_n = short_of(edge_n)
+        n_left = [node(m, Mux(long_left, edge_n[0][i], e_short_n[i])) for i in range(LANES)]
+        n_right = [node(m, Mux(long_left, e_short_n[i], edge_n[0][i])) for i in range(LANES)]
+
+        def edge_field(side_is_long, name):
+            e1, e2, e0 = tri.edges[1][name], tri.edges[2][name], tri.edges[0][name]
+            return node(m, Mux(side_is_long, e0, Mux(short_is_1, e1, e2)))
+
+        def g_at(side_is_long, px):
+            ax, ay = edge_field(side_is_long, "ax"), edge_field(side_is_long, "ay")
+            dx, dy = edge_field(side_is_long, "dx"), edge_field(side_is_long, "dy")
+            return node(m, dy * (px - ax) - dx * (py - ay)), edge_field(side_is_long, "recip")
+
+        shift = OFFSET_RECIP_BITS - f.offset_frac
+        g_l, recip_l = g_at(long_left, lo * one + half)
+        g_r, recip_r = g_at(~long_left, (hi - 1) * one + half)
+        d_l = node(m, (g_l * recip_l) >> shift)
+        d_r = node(m, ((-g_r) * recip_r) >> shift)
+
+        # -- the span start -------------------------------------------------
+        c_row = al.dot(n_left, n_right)
+        if cfg.method.mode is Mode.PER_TRIANGLE:
+            k = scaled_of(tri.k, f.coef_bits)
+            d_s = al.short_offset(d_l, scaled_of(tri.inv_m, f.coef_bits))
+        else:
+            length = node(m, ((hi - 1 - lo) << f.offset_frac) + d_l + d_r)
+            inv = al.scaled(Mux(length < 0, 0, length), -f.offset_frac).recip(m)
+            k = al.arc_coefficient(al.chord_x(n_left, n_right), inv.minimum_one())
+            d_s = al.short_offset(d_l, inv)
+        n0, d1 = al.arc_start(n_left, n_right, d_s, k, c=c_row)
+        c1, cp = al.recurrence_coefficients(k)
+        init, phase = al.prologue(n0, d1, c1)
+        record = {
+            "tri": tri.tri, "y": y, "x": lo, "steps": Mux(visible, x1 - lo, 0),
+            "hidden": x0 - lo, "init": init, "phase": phase,
+            "coef": al.prepare(cp if p > 1 else c1),
+        }
+        m.d.comb += assign(self.record, record)
+
+        return m

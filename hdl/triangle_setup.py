@@ -1,0 +1,186 @@
+"""Triangle setup: a triangle record to everything its rows need."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Mux, Value, signed, unsigned
+from amaranth.lib import data
+from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
+from arcshade.model.geometry import EDGE_ENDS
+
+from .arc import ArcLogic
+from .fixed import fixed_shape
+from .records import LANES, SHIFT_BITS, TRI_BITS, diff_format, lanes_of, state_format
+from .scaled import EXP_BITS, SValue, node
+
+__all__ = ["triangle_layout", "setup_layout", "triangle_setup"]
+
+#: the rows of a triangle: signed row indices
+ROW_BITS = 14
+
+
+def vertex_layout(cfg: PipelineConfig) -> data.StructLayout:
+    coord = fixed_shape(cfg.formats.coord)
+    return data.StructLayout({"x": coord, "y": coord})
+
+
+def triangle_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """A triangle record: its index, three vertices (``sfix(12,
+    subpixel_bits)``) and three normals (``sfix(1, normal_frac)``, the front
+    end's rounding of unit normals)."""
+    return data.StructLayout({
+        "tri": unsigned(TRI_BITS),
+        "v": data.ArrayLayout(vertex_layout(cfg), 3),
+        "n": data.ArrayLayout(lanes_of(cfg.formats.normal), 3),
+    })
+
+
+def scaled_layout(cfg: PipelineConfig) -> data.StructLayout:
+    return data.StructLayout({"mant": unsigned(cfg.formats.coef_bits),
+                              "exp": signed(EXP_BITS)})
+
+
+def loop_coef_layout(cfg: PipelineConfig) -> data.StructLayout:
+    if cfg.method.form is Form.DIRECT:
+        return data.StructLayout({"c2": signed(cfg.formats.state_frac + 3)})
+    return data.StructLayout({"mant": unsigned(cfg.formats.coef_bits),
+                              "shift": unsigned(SHIFT_BITS)})
+
+
+def edge_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """One edge, top to bottom: geometry, the reciprocal for row offsets,
+    and its recurrence (first ``2p`` values, phase states, coefficient)."""
+    p = cfg.method.lookahead
+    st = state_format(cfg)
+    ph = diff_format(cfg) if cfg.method.form is Form.DIFFERENCE else st
+    coord = fixed_shape(cfg.formats.coord)
+    return data.StructLayout({
+        "ax": coord, "ay": coord,
+        "dx": signed(coord.width + 1), "dy": signed(coord.width + 1),
+        "first_row": signed(ROW_BITS),
+        "recip": unsigned(OFFSET_RECIP_BITS + 1),
+        "init": data.ArrayLayout(lanes_of(st), 2 * p),
+        "phase": data.ArrayLayout(lanes_of(ph), p),
+        "coef": loop_coef_layout(cfg),
+    })
+
+
+def setup_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """What the row unit needs of a triangle."""
+    coord = fixed_shape(cfg.formats.coord)
+    return data.StructLayout({
+        "tri": unsigned(TRI_BITS),
+        "v": data.ArrayLayout(data.StructLayout({"x": coord, "y": coord}), 3),  # sorted
+        "flip": unsigned(1),  # sorted vertices wind negatively
+        "long_left": unsigned(1),
+        "first_row": signed(ROW_BITS),
+        "rows": unsigned(ROW_BITS),
+        "mid_y": coord,  # V1.y: rows above it use edge 1, the rest edge 2
+        "edges": data.ArrayLayout(edge_layout(cfg), 3),
+        "k": scaled_layout(cfg),  # per-triangle mode: the polygon's k
+        "inv_m": scaled_layout(cfg),  # and 1 / (longest scanline)
+    })
+
+
+def first_row(y, s):
+    """``ceil((y - half) / one)``: the first row centre at or below ``y``."""
+    return (Value.cast(y) - (1 << s >> 1) + (1 << s) - 1) >> s
+
+
+def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
+    """The setup logic of one triangle record (a view of
+    :func:`triangle_layout`): a dict of values for :func:`setup_layout`."""
+    f = cfg.formats
+    s = f.subpixel_bits
+    one, half = 1 << s, (1 << s) >> 1
+    al = ArcLogic(m, cfg)
+
+    # -- sort the vertices by (y, x), stably: three compare-and-swaps
+    vx = [Value.cast(rec.v[k].x) for k in range(3)]
+    vy = [Value.cast(rec.v[k].y) for k in range(3)]
+    nn = [[node(m, Value.cast(rec.n[k][i]).as_signed() << f.guard_bits) for i in range(LANES)]
+          for k in range(3)]
+    items = [(vx[k], vy[k], nn[k]) for k in range(3)]
+
+    def cswap(a, b):
+        (ax, ay, an), (bx, by, bn) = a, b
+        sw = node(m, (ay > by) | ((ay == by) & (ax > bx)))
+
+        def pick(u, v):
+            return node(m, Mux(sw, v, u)), node(m, Mux(sw, u, v))
+
+        x0, x1 = pick(ax, bx)
+        y0, y1 = pick(ay, by)
+        lanes = [pick(an[i], bn[i]) for i in range(LANES)]
+        return (x0, y0, [p[0] for p in lanes]), (x1, y1, [p[1] for p in lanes])
+
+    items[0], items[1] = cswap(items[0], items[1])
+    items[1], items[2] = cswap(items[1], items[2])
+    items[0], items[1] = cswap(items[0], items[1])
+    x = [it[0] for it in items]
+    y = [it[1] for it in items]
+    n = [it[2] for it in items]
+
+    dx01, dy01 = node(m, x[1] - x[0]), node(m, y[1] - y[0])
+    dy02 = node(m, y[2] - y[0])
+    cross = node(m, dx01 * dy02 - dy01 * (x[2] - x[0]))
+    # the raster's area: the same cross product of the sorted vertices
+    live = cross != 0
+    y_first = node(m, first_row(y[0], s))
+    y_last = node(m, (y[2] - half) >> s)
+    y_last = node(m, Mux(y_last > height - 1, height - 1, y_last))
+    rows = node(m, Mux(live & (y_last >= y_first), y_last - y_first + 1, 0))
+
+    edges = []
+    for e in range(3):
+        top, bot = int(EDGE_ENDS[e, 0]), int(EDGE_ENDS[e, 1])
+        na, nb = n[top], n[bot]
+        dy = node(m, y[bot] - y[top])
+        dx = node(m, x[bot] - x[top])
+        er = node(m, first_row(y[top], s))
+        offset = node(m, (er * one + half - y[top]) << (f.offset_frac - s))
+        inv = al.scaled(one, 0).div(m, al.scaled(dy, 0))
+        d = al.short_offset(offset, inv)
+        k = al.arc_coefficient(al.chord_x(na, nb), inv.minimum_one())
+        n0, d1 = al.arc_start(na, nb, d, k)
+        c1, cp = al.recurrence_coefficients(k)
+        init, phase = al.prologue(n0, d1, c1)
+        recip = node(m, (1 << OFFSET_RECIP_BITS) // Mux(dy > 0, dy * one, one))
+        edges.append({
+            "ax": x[top], "ay": y[top], "dx": dx, "dy": dy, "first_row": er, "recip": recip,
+            "init": init, "phase": phase,
+            "coef": al.prepare(cp if cfg.method.lookahead > 1 else c1),
+        })
+
+    out = {
+        "tri": rec.tri, "v": [{"x": x[k], "y": y[k]} for k in range(3)],
+        "flip": cross < 0, "long_left": cross > 0, "first_row": y_first, "rows": rows,
+        "mid_y": y[1], "edges": edges,
+        "k": {"mant": 0, "exp": 0}, "inv_m": {"mant": 0, "exp": 0},
+    }
+    if cfg.method.mode is Mode.PER_TRIANGLE:
+        # the longest scanline through V1: its far normal by nlerp on edge 0
+        w = al.scaled(dy01, 0).div(m, al.scaled(dy02, 0))
+        nc = [node(m, n[0][i] + w.scale_fixed(node(m, n[2][i] - n[0][i]), f.rounding, m))
+              for i in range(LANES)]
+        inv_norm = al.scaled(node(m, sum(v * v for v in nc)), -2 * f.state_frac).recip(m).sqrt(m)
+        nc = [node(m, inv_norm.scale_fixed(nc[i], f.rounding, m)) for i in range(LANES)]
+        x3 = al.chord_x(n[1], nc)
+        abs_cross = node(m, Mux(cross < 0, -cross, cross))
+        inv_m = al.scaled(node(m, dy02 * one), 0).div(m, al.scaled(abs_cross, 0))
+        k = al.arc_coefficient(x3, inv_m.minimum_one())
+        out["k"] = {"mant": k.mant, "exp": k.exp}
+        out["inv_m"] = {"mant": inv_m.mant, "exp": inv_m.exp}
+    return out
+
+
+def assign(view, value) -> list:
+    """Statements assigning nested dicts and lists of values to a view."""
+    if isinstance(value, dict):
+        return [st for k, v in value.items() for st in assign(view[k], v)]
+    if isinstance(value, (list, tuple)):
+        return [st for k, v in enumerate(value) for st in assign(view[k], v)]
+    return [view.eq(value)]
+
+
+def scaled_of(view, bits: int) -> SValue:
+    return SValue(view.mant, view.exp, bits)
