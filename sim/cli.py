@@ -37,14 +37,21 @@ def _parser() -> argparse.ArgumentParser:
                      help="pipeline configuration (default: the built-in one)")
     run.add_argument("--out", metavar="DIR", type=Path, default=Path("out"),
                      help="output folder (default: out/)")
-    run.add_argument("--sim", choices=["golden"], default="golden",
-                     help="simulator (default: golden, the bit-accurate numpy model)")
+    run.add_argument("--sim", choices=["golden", "pysim"], default="golden",
+                     help="golden: the bit-accurate numpy model (default); pysim: also the "
+                     "RTL in the Amaranth simulator, compared pixel for pixel")
     run.add_argument("--size", type=int, default=256, metavar="N",
                      help="default scene only: N x N pixels (default 256)")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
 
     bounds = sub.add_parser("bounds", help="plot the seed paper's error bounds")
     bounds.add_argument("--out", metavar="DIR", type=Path, default=Path("out/bounds"))
+
+    vl = sub.add_parser("verilog", help="write the configured pipeline as Verilog")
+    vl.add_argument("--config", metavar="FILE.toml", type=Path)
+    vl.add_argument("--width", type=int, default=256, help="screen width (default 256)")
+    vl.add_argument("--height", type=int, default=256, help="screen height (default 256)")
+    vl.add_argument("-o", "--output", metavar="FILE.v", type=Path, default=Path("pipeline.v"))
 
     cfg = sub.add_parser("config", help="print the default configuration as TOML")
     cfg.set_defaults()
@@ -63,6 +70,18 @@ def _cmd_run(args) -> int:
         scene = default_scene(args.size)
     progress = Progress(args.quiet)
     res = simulate(scene, cfg, progress)
+    if args.sim == "pysim":
+        from .cosim import run_pysim
+
+        if not args.quiet:
+            print(f"  RTL in the Amaranth simulator: {res.cycles.total} cycles to run "
+                  "(compiling the design takes a while)", file=sys.stderr, flush=True)
+        sb = cfg.formats.subpixel_bits
+        co = run_pysim(res.frame, scene.quantised_verts(sb), scene.normals, cfg, res.gold,
+                       res.cycles)
+        progress.done("pysim")
+        res.sim = {"name": "pysim", "cycle_exact": co.cycle_exact}
+        res.rtl = co
     report = write_run(res, args.out, progress)
     if not args.quiet:
         for line in summary_lines(report):
@@ -85,6 +104,23 @@ def _cmd_bounds(args) -> int:
     return 0
 
 
+def _cmd_verilog(args) -> int:
+    from .outputs import staged_output
+    from .verilog import generate
+
+    cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
+    for key in ("width", "height"):
+        v = getattr(args, key)
+        if not 1 <= v <= 4096:
+            raise InputError(f"--{key}: {v} is outside [1, 4096]")
+    text = generate(cfg, args.width, args.height)
+    out = args.output
+    with staged_output(out.parent if str(out.parent) else Path(".")) as stage:
+        (stage / out.name).write_text(text, encoding="utf-8")
+    print(f"wrote {out} ({len(text.splitlines())} lines)")
+    return 0
+
+
 def _cmd_config(args) -> int:
     from importlib.resources import files
 
@@ -98,7 +134,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         args = _parser().parse_args(["run", *(argv or sys.argv[1:])])
     try:
-        return {"run": _cmd_run, "bounds": _cmd_bounds, "config": _cmd_config}[command](args)
+        commands = {"run": _cmd_run, "bounds": _cmd_bounds, "verilog": _cmd_verilog,
+                    "config": _cmd_config}
+        return commands[command](args)
     except InputError as e:
         print(f"arcshade: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -58,6 +58,7 @@ class RunResult:
     cycles: CycleReport
     sim: dict = field(default_factory=lambda: {"name": "golden"})
     times: dict = field(default_factory=dict)
+    rtl: object = None  # a CosimResult, when an RTL simulator ran
 
     def report(self) -> dict:
         f = self.frame
@@ -72,6 +73,8 @@ class RunResult:
             "subdivision_flagged": int(np.count_nonzero(self.gold.interp.subdivide)),
             "saturated_outputs": self.gold.saturated,
             "cycles": {**self.cycles.to_dict(), "model": self.cycles.total},
+            **({"bit_exact": self.rtl.bit_exact, "mismatches": self.rtl.mismatches}
+               if self.rtl is not None else {}),
             "error": b,
             "config": self.cfg.to_dict(),
             "sim": self.sim,
@@ -134,6 +137,8 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
         )
         progress.done("images")
         report = res.report()
+        if res.rtl is not None:
+            report["cycles"]["total"] = res.rtl.cycles_rtl  # measured on the RTL
         report["timing_s"] = dict(progress.times)
         write_json(stage / "report.json", report)
     return report

@@ -177,3 +177,20 @@ def test_config_command_prints_the_defaults(capsys):
     assert main(["config"]) == 0
     text = capsys.readouterr().out
     assert PipelineConfig.from_dict(tomllib.loads(text)) == PipelineConfig()
+
+
+def test_run_with_the_rtl_in_pysim(tmp_path):
+    """`--sim pysim`: the report says whether the RTL matched, with the
+    RTL's cycle count beside the model's."""
+    f = tmp_path / "tris.json"
+    f.write_text(json.dumps({"width": 16, "height": 12, "triangles": [
+        {"v": [[1.2, 1.5], [12.5, 3.25], [4, 10.75]],
+         "n": [[0, 0, 1], [0.3, 0, 1], [0, 0.3, 1]]},
+        {"v": [[-2, 6], [15, 7], [9, 11.5]], "n": [[0.1, 0, 1], [0, 0.2, 1], [0, 0, 1]]},
+    ]}))
+    out = tmp_path / "o"
+    assert main(["run", "--triangles", str(f), "--sim", "pysim", "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["sim"]["name"] == "pysim" and rep["sim"]["cycle_exact"] is True
+    assert rep["bit_exact"] is True and rep["mismatches"]["count"] == 0
+    assert rep["cycles"]["total"] == rep["cycles"]["model"]
