@@ -120,15 +120,25 @@ class ArcLogic:
         return n0, d1
 
     # -- the recurrence's first values -------------------------------------
-    def step(self, n, d, coef):
-        """One step of the recurrence on lanes: ``(N', D')`` (difference:
-        ``D`` in its guarded format; direct: ``D`` is ``N(t-1)``)."""
+    def product(self, n, coef):
+        """The loop's multiply, per lane: ``N * mant`` (or ``N * 2c``)."""
+        factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
+        return [self.node(n[i] * factor) for i in range(LANES)]
+
+    def combine(self, n, d, prods, coef):
+        """The rest of one step, from the products: ``(N', D')``
+        (difference: ``D`` in its guarded format; direct: ``D`` is
+        ``N(t-1)``)."""
         if self.form is Form.DIRECT:
-            return [self.node(self.sr(n[i] * coef["c2"], self.fs) - d[i])
-                    for i in range(LANES)], list(n)
-        nd = [self.node(d[i] - self.sr(n[i] * coef["mant"], coef["shift"])) for i in range(LANES)]
+            return [self.node(self.sr(prods[i], self.fs) - d[i]) for i in range(LANES)], list(n)
+        nd = [self.node(d[i] - self.sr(prods[i], coef["shift"])) for i in range(LANES)]
         nn = [self.node(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)]
         return nn, nd
+
+    def step(self, n, d, coef):
+        """One step of the recurrence on lanes (``coef`` as from
+        :meth:`prepare`, or a view with the same fields)."""
+        return self.combine(n, d, self.product(n, coef), coef)
 
     def widen(self, v):
         return self.node(v << self.g) if self.form is Form.DIFFERENCE else v

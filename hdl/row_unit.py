@@ -9,7 +9,6 @@ from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
 
 from .arc import ArcLogic
-from .fixed import shift_round
 from .records import LANES, diff_format, span_start_layout, state_format
 from .scaled import node
 from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
@@ -58,12 +57,12 @@ class RowUnit(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         cfg = self.cfg
-        f = cfg.formats
         p = cfg.method.lookahead
         ir = cfg.timing.row_interval
         layout = setup_layout(cfg)
         st = state_format(cfg)
         dfmt = diff_format(cfg) if cfg.method.form is Form.DIFFERENCE else st
+        al = ArcLogic(m, cfg)
 
         # -- control -----------------------------------------------------
         cur = Signal(layout)
@@ -133,20 +132,7 @@ class RowUnit(wiring.Component):
                 served = issue & short_is_1
             else:
                 served = issue & ~short_is_1
-            coef = edge.coef
-            n_s0, d_s0 = now_n[e][0], now_d[e][0]
-            new_n, new_d = [], []
-            for i in range(LANES):
-                if cfg.method.form is Form.DIRECT:
-                    prod = node(m, n_s0[i] * coef.c2)
-                    new_n.append(node(m, shift_round(prod, f.state_frac, f.rounding) - d_s0[i]))
-                    new_d.append(n_s0[i])
-                else:
-                    prod = node(m, n_s0[i] * coef.mant)
-                    dd = node(m, d_s0[i] - shift_round(prod, coef.shift, f.rounding))
-                    new_d.append(dd)
-                    new_n.append(node(m, n_s0[i] + shift_round(dd, f.diff_guard_bits,
-                                                               f.rounding)))
+            new_n, new_d = al.step(now_n[e][0], now_d[e][0], edge.coef)
             j = now_j[e]
             with m.If(served):
                 for k in range(p - 1):

@@ -8,6 +8,7 @@ from amaranth.lib.wiring import In, Out
 from arcshade.model.config import Form, PipelineConfig
 from arcshade.model.fixed import Overflow
 
+from .arc import ArcLogic
 from .fixed import fit, shift_round
 from .records import LANES, PIXEL_BITS, lanes_of, pixel_layout, span_start_layout, state_format
 
@@ -57,7 +58,6 @@ class SpanRecurrence(wiring.Component):
         f = cfg.formats
         p = cfg.method.lookahead
         rnd = f.rounding
-        direct = cfg.method.form is Form.DIRECT
         lat = cfg.timing.pixel_latency
         st = state_format(cfg)
         start_layout = span_start_layout(cfg)
@@ -89,43 +89,28 @@ class SpanRecurrence(wiring.Component):
         n = Signal(lanes_of(st))
         d = Signal(start_layout["phase"].shape.elem_shape)
         coef = cur.coef
-        factor = coef.c2 if direct else coef.mant
-
-        def product(n_lanes):
-            return [n_lanes[k] * factor for k in range(LANES)]
-
-        def update(n_lanes, d_lanes, prods):
-            """Step ``t -> t + p`` of one phase."""
-            new_n, new_d = [], []
-            for k in range(LANES):
-                if direct:
-                    new_n.append(shift_round(prods[k], f.state_frac, rnd) - d_lanes[k])
-                    new_d.append(n_lanes[k])
-                else:
-                    dk = d_lanes[k] - shift_round(prods[k], coef.shift, rnd)
-                    new_d.append(dk)
-                    new_n.append(n_lanes[k] + shift_round(dk, f.diff_guard_bits, rnd))
-            return new_n, new_d
+        al = ArcLogic(m, cfg)
 
         if p == 1:
-            nxt_n, nxt_d = update(n, d, product(n))
+            nxt_n, nxt_d = al.step(n, d, coef)
         else:
             # p - 1 registers between the multiplier and the update
             stages = []
             for s in range(p - 1):
                 sn = Signal(lanes_of(st), name=f"loop_n_{s}")
                 sd = Signal(d.shape(), name=f"loop_d_{s}")
+                factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
                 sp = [Signal(signed(len(n[0]) + len(factor) + 1), name=f"loop_p_{s}_{k}")
                       for k in range(LANES)]
                 stages.append((sn, sd, sp))
             with m.If(advance):
                 sn, sd, sp = stages[0]
                 m.d.sync += [sn.eq(n), sd.eq(d)]
-                m.d.sync += [sp[k].eq(v) for k, v in enumerate(product(n))]
+                m.d.sync += [sp[k].eq(v) for k, v in enumerate(al.product(n, coef))]
                 for (an, ad, ap), (bn, bd, bp) in zip(stages, stages[1:], strict=False):
                     m.d.sync += [bn.eq(an), bd.eq(ad)] + [bp[k].eq(ap[k]) for k in range(LANES)]
             ln, ld, lp = stages[-1]
-            nxt_n, nxt_d = update(ln, ld, lp)
+            nxt_n, nxt_d = al.combine(ln, ld, lp, coef)
 
         with m.If(advance):
             # emit step t into the output pipeline
