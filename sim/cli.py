@@ -77,8 +77,13 @@ def _cmd_run(args) -> int:
             print(f"  RTL in the Amaranth simulator: {res.cycles.total} cycles to run "
                   "(compiling the design takes a while)", file=sys.stderr, flush=True)
         sb = cfg.formats.subpixel_bits
+        def tick(cycles, pixels):
+            if not args.quiet:
+                print(f"    cycle {cycles} of {res.cycles.total}: {pixels} pixels",
+                      file=sys.stderr, flush=True)
+
         co = run_pysim(res.frame, scene.quantised_verts(sb), scene.normals, cfg, res.gold,
-                       res.cycles)
+                       res.cycles, progress=tick)
         progress.done("pysim")
         res.sim = {"name": "pysim", "cycle_exact": co.cycle_exact}
         res.rtl = co

@@ -53,7 +53,7 @@ def compare(want: np.ndarray, got: np.ndarray, limit: int = 5) -> dict:
 
 def run_pysim(frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenResult,
               cycles: CycleReport, *, ready: float = 1.0, seed: int = 0,
-              vcd: Path | None = None) -> CosimResult:
+              vcd: Path | None = None, progress=None) -> CosimResult:
     """The :class:`~arcshade.hdl.pipeline.Pipeline` in the Amaranth
     simulator on ``frame``'s stream; ``verts``, ``normals`` its input
     (subpixel integers and float normals, input order)."""
@@ -66,7 +66,7 @@ def run_pysim(frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenRes
     recs = triangle_records(verts, normals, cfg)
     budget = 2 * cycles.total + 200 if ready >= 1 else int(8 * cycles.total / ready) + 200
     run = run_stream(dut, recs, ready=ready, seed=seed, expect=len(want), max_cycles=budget,
-                     vcd=vcd)
+                     vcd=vcd, progress=progress)
     got = np.array([[o["tri"], o["x"], o["y"], *o["normal"]] for o in run.outputs],
                    dtype=np.int64).reshape(-1, 6)
     mism = compare(want, got)

@@ -28,12 +28,13 @@ class StreamRun:
 
 
 def run_stream(dut, records, *, ready=1.0, seed=0, max_cycles=None, vcd: Path | None = None,
-               expect: int | None = None) -> StreamRun:
+               expect: int | None = None, progress=None) -> StreamRun:
     """Simulate ``dut`` on ``records`` until ``expect`` outputs (or until idle).
 
     ready : probability that ``o.ready`` is high in a cycle (1.0: always)
     max_cycles : stop after this many cycles (default: generous for the work)
     vcd : write a waveform of the whole run to this file
+    progress : called as ``progress(cycles, outputs)`` every 2 000 cycles
     """
     in_layout = dut.i.payload.shape()
     out_layout = dut.o.payload.shape()
@@ -64,6 +65,8 @@ def run_stream(dut, records, *, ready=1.0, seed=0, max_cycles=None, vcd: Path | 
                 res.in_cycles.append(c)
                 k += 1
             res.cycles = c + 1
+            if progress is not None and res.cycles % 2000 == 0:
+                progress(res.cycles, len(res.outputs))
             if expect is not None and len(res.outputs) >= expect:
                 return
             idle = 0 if (have or gave) else idle + 1
