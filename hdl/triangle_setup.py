@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from amaranth.hdl import Module, Mux, Value, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
@@ -71,6 +72,7 @@ def setup_layout(cfg: PipelineConfig) -> data.StructLayout:
         "tri": unsigned(TRI_BITS),
         "v": data.ArrayLayout(data.StructLayout({"x": coord, "y": coord}), 3),  # sorted
         "flip": unsigned(1),  # sorted vertices wind negatively
+        "subdivide": unsigned(1),  # cos psi below method.subdivide_below
         "long_left": unsigned(1),
         "first_row": signed(ROW_BITS),
         "rows": unsigned(ROW_BITS),
@@ -79,6 +81,19 @@ def setup_layout(cfg: PipelineConfig) -> data.StructLayout:
         "k": scaled_layout(cfg),  # per-triangle mode: the polygon's k
         "inv_m": scaled_layout(cfg),  # and 1 / (longest scanline)
     })
+
+
+def chord_limit(cfg: PipelineConfig) -> int:
+    """The largest chord word ``x`` whose cosine ``1 - x 2**-Fs`` is not
+    below ``subdivide_below``, by the model's own float comparison."""
+    fs = cfg.formats.state_frac
+    thr = cfg.method.subdivide_below
+    x = int(np.floor((1.0 - thr) * 2.0**fs))
+    while 1.0 - (x + 1) / 2.0**fs >= thr:
+        x += 1
+    while x >= 0 and 1.0 - x / 2.0**fs < thr:
+        x -= 1
+    return x
 
 
 def first_row(y, s):
@@ -131,6 +146,7 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     rows = node(m, Mux(live & (y_last >= y_first), y_last - y_first + 1, 0))
 
     edges = []
+    chords = []
     for e in range(3):
         top, bot = int(EDGE_ENDS[e, 0]), int(EDGE_ENDS[e, 1])
         na, nb = n[top], n[bot]
@@ -140,7 +156,8 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
         offset = node(m, (er * one + half - y[top]) << (f.offset_frac - s))
         inv = al.scaled(one, 0).div(m, al.scaled(dy, 0))
         d = al.short_offset(offset, inv)
-        k = al.arc_coefficient(al.chord_x(na, nb), inv.minimum_one())
+        chords.append(al.chord_x(na, nb))  # the three edges are the three pairs
+        k = al.arc_coefficient(chords[-1], inv.minimum_one())
         n0, d1 = al.arc_start(na, nb, d, k)
         c1, cp = al.recurrence_coefficients(k)
         init, phase = al.prologue(n0, d1, c1)
@@ -153,7 +170,8 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
 
     out = {
         "tri": rec.tri, "v": [{"x": x[k], "y": y[k]} for k in range(3)],
-        "flip": cross < 0, "long_left": cross > 0, "first_row": y_first, "rows": rows,
+        "flip": cross < 0, "long_left": cross > 0,
+        "subdivide": sum((x > chord_limit(cfg)) for x in chords) != 0, "first_row": y_first, "rows": rows,
         "mid_y": y[1], "edges": edges,
         "k": {"mant": 0, "exp": 0}, "inv_m": {"mant": 0, "exp": 0},
     }

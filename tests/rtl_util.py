@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Signal
+from amaranth.hdl import Module, Signal, Value
 from amaranth.sim import Simulator
 
 
@@ -17,19 +17,20 @@ def evaluate(build, inputs: dict, cases: list[dict]):
     out = build(m)
     outs = out if isinstance(out, (list, tuple)) else [out]
     offsets, total = {}, 0
-    for name, sig in inputs.items():
+    widths = {name: len(Value.cast(sig)) for name, sig in inputs.items()}
+    for name in inputs:
         offsets[name] = total
-        total += len(sig)
+        total += widths[name]
     packed = Signal(max(total, 1))
     for name, sig in inputs.items():
-        m.d.comb += sig.eq(packed[offsets[name] : offsets[name] + len(sig)])
+        m.d.comb += sig.eq(packed[offsets[name] : offsets[name] + widths[name]])
     results = []
 
     async def tb(ctx):
         for case in cases:
             word = 0
             for name, sig in inputs.items():
-                word |= (int(case[name]) & ((1 << len(sig)) - 1)) << offsets[name]
+                word |= (int(case[name]) & ((1 << widths[name]) - 1)) << offsets[name]
             ctx.set(packed, word)
             vals = [ctx.get(o) for o in outs]
             results.append(vals if isinstance(out, (list, tuple)) else vals[0])

@@ -115,3 +115,35 @@ def test_a_corrupted_expectation_is_caught():
     got[1, 4] += 1
     assert compare(want, got)["count"] == 1
     assert compare(want, got[:1])["count"] == 1
+
+
+def test_setup_flags_the_triangles_the_model_flags():
+    """The subdivision criterion (cos psi below the threshold) of the setup
+    logic equals the golden model's, triangle by triangle, including a
+    triangle exactly at the threshold."""
+    from amaranth.hdl import Signal
+    from arcshade.hdl.records import pack
+    from arcshade.hdl.triangle_setup import triangle_layout, triangle_setup
+    from arcshade.sim.stimulus import triangle_records
+
+    from .rtl_util import comb, evaluate
+
+    cfg = PipelineConfig()
+    scene = stream(64, 28, False, seed=2, count=8)
+    rng = np.random.default_rng(2)
+    wide = random_cone_normals(rng, 8, 30.0)  # some beyond the 0.77 threshold
+    scene = ScreenTriangles(scene.width, scene.height, scene.verts,
+                            np.concatenate([scene.normals[:8], wide]))
+    verts = scene.quantised_verts(4)
+    frame = Frame.build(verts, scene.normals, scene.width, scene.height, 4)
+    want = golden(frame, cfg).interp.subdivide
+    layout = triangle_layout(cfg)
+    rec = Signal(layout)
+
+    def build(m):
+        return comb(m, triangle_setup(m, cfg, rec, scene.height)["subdivide"], 1)
+
+    words = [pack(layout, r) for r in triangle_records(verts, scene.normals, cfg)]
+    got = evaluate(build, {"rec": rec}, [{"rec": w} for w in words])
+    assert got == want.astype(int).tolist()
+    assert 0 < want.sum() < want.size
