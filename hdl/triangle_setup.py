@@ -171,7 +171,8 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     out = {
         "tri": rec.tri, "v": [{"x": x[k], "y": y[k]} for k in range(3)],
         "flip": cross < 0, "long_left": cross > 0,
-        "subdivide": sum((x > chord_limit(cfg)) for x in chords) != 0, "first_row": y_first, "rows": rows,
+        "subdivide": sum((c > chord_limit(cfg)) for c in chords) != 0,
+        "first_row": y_first, "rows": rows,
         "mid_y": y[1], "edges": edges,
         "k": {"mant": 0, "exp": 0}, "inv_m": {"mant": 0, "exp": 0},
     }

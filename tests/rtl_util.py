@@ -29,7 +29,7 @@ def evaluate(build, inputs: dict, cases: list[dict]):
     async def tb(ctx):
         for case in cases:
             word = 0
-            for name, sig in inputs.items():
+            for name in inputs:
                 word |= (int(case[name]) & ((1 << widths[name]) - 1)) << offsets[name]
             ctx.set(packed, word)
             vals = [ctx.get(o) for o in outs]
