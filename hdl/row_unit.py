@@ -132,7 +132,16 @@ class RowUnit(wiring.Component):
                 served = issue & short_is_1
             else:
                 served = issue & ~short_is_1
-            new_n, new_d = al.step(now_n[e][0], now_d[e][0], edge.coef)
+            if ir >= 2:
+                # the loop's multiply gets a register of its own: slot 0 holds
+                # still for row_interval >= 2 cycles before it is used (rows
+                # that need it are never issued in a take's cycle)
+                prods = al.product(ring_n[e][0], edge.coef)
+                held = [Signal(signed(len(v)), name=f"e{e}_prod{i}") for i, v in enumerate(prods)]
+                m.d.sync += [h.eq(v) for h, v in zip(held, prods, strict=True)]
+                new_n, new_d = al.combine(now_n[e][0], now_d[e][0], held, edge.coef)
+            else:
+                new_n, new_d = al.step(now_n[e][0], now_d[e][0], edge.coef)
             j = now_j[e]
             with m.If(served):
                 for k in range(p - 1):
