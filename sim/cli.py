@@ -74,8 +74,11 @@ def _cmd_run(args) -> int:
         from .cosim import run_pysim
 
         if not args.quiet:
-            print(f"  RTL in the Amaranth simulator: {res.cycles.total} cycles to run "
-                  "(compiling the design takes a while)", file=sys.stderr, flush=True)
+            # about 30 s to compile, then some 30 cycles per second on a busy frame
+            minutes = (30 + res.cycles.total / 30) / 60
+            print(f"  RTL in the Amaranth simulator: {res.cycles.total} cycles to run, "
+                  f"about {minutes:.0f} min (use a small --triangles file for quick checks)",
+                  file=sys.stderr, flush=True)
         sb = cfg.formats.subpixel_bits
         def tick(cycles, pixels):
             if not args.quiet:
