@@ -74,8 +74,8 @@ def _cmd_run(args) -> int:
         from .cosim import run_pysim
 
         if not args.quiet:
-            # about 30 s to compile, then some 30 cycles per second on a busy frame
-            minutes = (30 + res.cycles.total / 30) / 60
+            # about 30 s to compile, then some 15 cycles per second on a busy frame
+            minutes = (30 + res.cycles.total / 15) / 60
             print(f"  RTL in the Amaranth simulator: {res.cycles.total} cycles to run, "
                   f"about {minutes:.0f} min (use a small --triangles file for quick checks)",
                   file=sys.stderr, flush=True)
