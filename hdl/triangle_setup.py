@@ -10,7 +10,7 @@ from arcshade.model.geometry import EDGE_ENDS
 
 from .arc import ArcLogic
 from .fixed import fixed_shape
-from .records import LANES, SHIFT_BITS, TRI_BITS, diff_format, lanes_of, state_format
+from .records import LANES, TRI_BITS, coef_layout, diff_format, lanes_of, state_format
 from .scaled import EXP_BITS, SValue, node
 
 __all__ = ["triangle_layout", "setup_layout", "triangle_setup"]
@@ -40,13 +40,6 @@ def scaled_layout(cfg: PipelineConfig) -> data.StructLayout:
                               "exp": signed(EXP_BITS)})
 
 
-def loop_coef_layout(cfg: PipelineConfig) -> data.StructLayout:
-    if cfg.method.form is Form.DIRECT:
-        return data.StructLayout({"c2": signed(cfg.formats.state_frac + 3)})
-    return data.StructLayout({"mant": unsigned(cfg.formats.coef_bits),
-                              "shift": unsigned(SHIFT_BITS)})
-
-
 def edge_layout(cfg: PipelineConfig) -> data.StructLayout:
     """One edge, top to bottom: geometry, the reciprocal for row offsets,
     and its recurrence (first ``2p`` values, phase states, coefficient)."""
@@ -61,7 +54,7 @@ def edge_layout(cfg: PipelineConfig) -> data.StructLayout:
         "recip": unsigned(OFFSET_RECIP_BITS + 1),
         "init": data.ArrayLayout(lanes_of(st), 2 * p),
         "phase": data.ArrayLayout(lanes_of(ph), p),
-        "coef": loop_coef_layout(cfg),
+        "coef": coef_layout(cfg),
     })
 
 
@@ -168,10 +161,11 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
             "coef": al.prepare(cp if cfg.method.lookahead > 1 else c1),
         })
 
+    limit = chord_limit(cfg)
     out = {
         "tri": rec.tri, "v": [{"x": x[k], "y": y[k]} for k in range(3)],
         "flip": cross < 0, "long_left": cross > 0,
-        "subdivide": sum((c > chord_limit(cfg)) for c in chords) != 0,
+        "subdivide": sum((c > limit) for c in chords) != 0,
         "first_row": y_first, "rows": rows,
         "mid_y": y[1], "edges": edges,
         "k": {"mant": 0, "exp": 0}, "inv_m": {"mant": 0, "exp": 0},
