@@ -83,8 +83,9 @@ class ArcLogic:
             kp = self.sin2(kp).times_pow2(2)
         if self.form is Form.DIRECT:
             two = 2 << self.fs
-            return (self.node(two - k.to_fixed(self.fs, self.rnd)),
-                    self.node(two - kp.to_fixed(self.fs, self.rnd)))
+            w = self.fs + 5  # k <= 4 (a chord of at most 2, steps of at least 1)
+            return (self.node(two - k.to_fixed(self.fs, self.rnd, w)),
+                    self.node(two - kp.to_fixed(self.fs, self.rnd, w)))
         return k, kp
 
     def prepare(self, coef):

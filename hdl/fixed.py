@@ -10,10 +10,10 @@ the RTL and the golden model cannot drift apart.
 
 from __future__ import annotations
 
-from amaranth.hdl import Const, Mux, Shape, Value, signed, unsigned
+from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed, unsigned
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
-__all__ = ["fixed_shape", "shift_round", "fit", "FixedFormat", "Overflow", "Rounding"]
+__all__ = ["fixed_shape", "shift_round", "shift_left", "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
 
 
 def fixed_shape(fmt: FixedFormat) -> Shape:
@@ -54,6 +54,33 @@ def shift_round(v: Value, shift, rounding: Rounding) -> Value:
         q = t >> 1
         rounded = q + (t[0] & (sticky | q[0]))
     return Mux(s == 0, v, rounded)
+
+
+def resize(v: Value, width: int) -> Value:
+    """``v`` as ``width`` bits of its own signedness: sign- or zero-extended,
+    or its low bits (wrapping, as the model's int64 arithmetic does)."""
+    v = Value.cast(v)
+    is_signed = v.shape().signed
+    if len(v) >= width:
+        low = v.as_unsigned()[:width]
+    else:
+        fill = v[-1].replicate(width - len(v)) if is_signed else Const(0, width - len(v))
+        low = Cat(v, fill)
+    return low.as_signed() if is_signed else low
+
+
+def shift_left(v: Value, amount: Value, width: int) -> Value:
+    """``v << amount`` kept to ``width`` bits (wrapping), for unsigned
+    ``amount``: a barrel shifter whose stages never grow wider than
+    ``width``, where ``v << amount`` would be ``2**len(amount) - 1`` bits
+    wider than ``v``."""
+    x = resize(v, width).as_unsigned()
+    amount = Value.cast(amount)
+    for i in range(len(amount)):
+        step = 1 << i
+        moved = Cat(Const(0, step), x)[:width] if step < width else Const(0, width)
+        x = Mux(amount[i], moved, x)
+    return x.as_signed() if Value.cast(v).shape().signed else x
 
 
 def fit(v: Value, fmt: FixedFormat, overflow: Overflow = Overflow.SATURATE) -> Value:

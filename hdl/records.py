@@ -6,6 +6,7 @@ so that its widths follow the configured formats. ``docs/rtl.md`` draws them.
 
 from __future__ import annotations
 
+import numpy as np
 from amaranth.hdl import Shape, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import COORD_INT_BITS, Form, PipelineConfig
@@ -24,6 +25,8 @@ __all__ = [
     "pixel_layout",
     "pack",
     "unpack",
+    "leaves",
+    "unpack_bytes",
 ]
 
 #: lanes of a normal (x, y, z)
@@ -131,3 +134,40 @@ def unpack(shape, word: int):
     s = Shape.cast(shape)
     v = word & ((1 << s.width) - 1)
     return v - (1 << s.width) if s.signed and v >> (s.width - 1) else v
+
+
+def leaves(shape, offset: int = 0, name: str = ""):
+    """The scalar fields of ``shape`` as ``(name, offset, width, signed)``,
+    nested names joined with dots (``normal.0``), in bit order."""
+    if isinstance(shape, data.StructLayout):
+        for key, field in shape:
+            yield from leaves(field.shape, offset + field.offset, f"{name}{key}.")
+    elif isinstance(shape, data.ArrayLayout):
+        size = _width(shape.elem_shape)
+        for k in range(shape.length):
+            yield from leaves(shape.elem_shape, offset + k * size, f"{name}{k}.")
+    else:
+        s = Shape.cast(shape)
+        yield name.rstrip("."), offset, s.width, s.signed
+
+
+def unpack_bytes(shape, records) -> dict:
+    """:func:`unpack` for many records at once.
+
+    records : (N, B) uint8, each row a record's little-endian bytes
+        (``B >= ceil(width / 8)``)
+    returns : ``{leaf name: (N,) int64}`` for every scalar field of
+        ``shape`` of at most 63 bits (see :func:`leaves`), sign-extended
+    """
+    records = np.asarray(records, dtype=np.uint8)
+    bits = np.unpackbits(records, axis=1, bitorder="little")
+    out = {}
+    for name, offset, width, is_signed in leaves(shape):
+        if width > 63:
+            continue
+        weights = np.int64(1) << np.arange(width, dtype=np.int64)
+        v = bits[:, offset:offset + width].astype(np.int64) @ weights
+        if is_signed:
+            v = np.where(v >> (width - 1), v - (np.int64(1) << width), v)
+        out[name] = v
+    return out

@@ -10,21 +10,29 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from amaranth.hdl import Const, Module, Mux, Signal, Value, signed
+from amaranth.hdl import Const, Module, Mux, Signal, Value, signed, unsigned
 from arcshade.model.fixed import Rounding
 
-from .fixed import shift_round
+from .fixed import shift_left, shift_round
 
 __all__ = ["EXP_BITS", "SValue", "bit_length", "isqrt", "clamp", "node"]
 
 #: width of a scaled word's exponent (values from 2**-256 to 2**255)
 EXP_BITS = 10
+#: the widest word a node carries: the golden model computes in int64, so
+#: every intermediate fits 64 bits for valid input, and wrapping at 64 bits is
+#: exactly what the model's arithmetic does
+WORD_BITS = 64
 
 
 def node(m: Module, expr, shape=None, name=None) -> Signal:
     """``expr`` as a combinational signal: keeps expressions shallow."""
     expr = Value.cast(expr)
-    s = Signal(shape if shape is not None else expr.shape(), name=name)
+    if shape is None:
+        shape = expr.shape()
+        if shape.width > WORD_BITS:
+            shape = signed(WORD_BITS) if shape.signed else unsigned(WORD_BITS)
+    s = Signal(shape, name=name)
     m.d.comb += s.eq(expr)
     return s
 
@@ -76,7 +84,8 @@ class SValue:
         right = clamp(sh, 0, 62)[:6]
         left = clamp(-sh, 0, bits)[: bits.bit_length()]
         sh = node(m, sh)
-        r = node(m, Mux(sh > 0, shift_round(v, right, Rounding.HALF_UP), v << left)[: bits + 1])
+        r = node(m, Mux(sh > 0, shift_round(v, right, Rounding.HALF_UP)[: bits + 1],
+                        shift_left(v, left, bits + 1)))
         carry = r[bits]
         mant = node(m, Mux(carry, r >> 1, r)[:bits])
         e = (Value.cast(scale) + sh + carry).as_signed()
@@ -117,15 +126,23 @@ class SValue:
 
     def one_minus_quarter(self, m: Module) -> SValue:
         f = self.bits + 2
-        q = node(m, self.times_pow2(-2).to_fixed(f))
+        # a normalised mantissa with exp >= 4 - bits is a value of at least 8,
+        # whose result is 0; below that, q < 8 * 2**f fits f + 3 bits
+        over = (self.mant != 0) & (self.exp >= 4 - self.bits)
+        q = node(m, self.times_pow2(-2).to_fixed(f, width=f + 3))
         r = node(m, Const(1 << f, f + 2) - q)
-        return SValue.from_int(m, Mux(r.as_signed() < 0, 0, r)[: f + 1], -f, self.bits)
+        r = Mux(over | (r.as_signed() < 0), 0, r)[: f + 1]
+        return SValue.from_int(m, r, -f, self.bits)
 
-    def to_fixed(self, frac: int, rounding: Rounding = Rounding.HALF_UP) -> Value:
+    def to_fixed(self, frac: int, rounding: Rounding = Rounding.HALF_UP,
+                 width: int = WORD_BITS) -> Value:
+        """Rounded to ``frac`` fraction bits; ``width`` bits are enough for
+        the value (the caller's bound; wider values wrap, as in int64)."""
         s = self.exp + frac
         left = clamp(s, 0, 62)[:6]
         right = clamp(-s, 0, 62)[:6]
-        return Mux(s >= 0, self.mant << left, shift_round(self.mant, right, rounding))
+        return Mux(s >= 0, shift_left(self.mant, left, width),
+                   shift_round(self.mant, right, rounding)[:width])
 
     def scale_fixed(self, v, rounding: Rounding = Rounding.HALF_UP, m: Module | None = None):
         """``v * self`` for signed ``v``, result in ``v``'s format (with ``m``,
@@ -134,10 +151,8 @@ class SValue:
         p = Value.cast(v).as_signed() * self.mant
         if m is not None:
             p = node(m, p)
-        s = -self.exp
-        left = clamp(-s, 0, 62)[:6]
-        right = clamp(s, 0, 62)[:6]
-        return Mux(s < 0, p << left, shift_round(p, right, rounding))
+        # exponents above zero count as zero, as in the model
+        return shift_round(p, clamp(-self.exp, 0, 62)[:6], rounding)
 
     def minimum_one(self) -> SValue:
         b = self.bits

@@ -316,14 +316,11 @@ class Scaled:
 
         ``self`` broadcasts against ``v`` (pass ``self[..., None]`` for per-row
         scalars applied to lane vectors). The exponent is at most zero for
-        every use in the pipeline (values below ``2**bits``).
+        every use in the pipeline (values below ``2**bits``); an exponent
+        above zero counts as zero, so the logic needs no left shifter.
         """
         v = np.asarray(v, dtype=np.int64)
-        p = v * self.mant
-        s = -self.exp
-        if np.any(s < 0):
-            p = np.where(s < 0, p << np.clip(-s, 0, 62), p)
-        return shift_round(p, np.clip(s, 0, 62), rounding)
+        return shift_round(v * self.mant, np.clip(-self.exp, 0, 62), rounding)
 
     def to_float(self) -> np.ndarray:
         return np.ldexp(self.mant.astype(np.float64), self.exp.astype(np.int64))

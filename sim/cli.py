@@ -37,9 +37,11 @@ def _parser() -> argparse.ArgumentParser:
                      help="pipeline configuration (default: the built-in one)")
     run.add_argument("--out", metavar="DIR", type=Path, default=Path("out"),
                      help="output folder (default: out/)")
-    run.add_argument("--sim", choices=["golden", "pysim"], default="golden",
-                     help="golden: the bit-accurate numpy model (default); pysim: also the "
-                     "RTL in the Amaranth simulator, compared pixel for pixel")
+    run.add_argument("--sim", choices=["golden", "pysim", "icarus", "verilator"],
+                     default="golden",
+                     help="golden: the bit-accurate numpy model (default); pysim, icarus, "
+                     "verilator: also the RTL in the Amaranth simulator, in cocotb + Icarus "
+                     "Verilog or in Verilator, compared pixel for pixel and cycle for cycle")
     run.add_argument("--size", type=int, default=256, metavar="N",
                      help="default scene only: N x N pixels (default 256)")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
@@ -70,25 +72,26 @@ def _cmd_run(args) -> int:
         scene = default_scene(args.size)
     progress = Progress(args.quiet)
     res = simulate(scene, cfg, progress)
-    if args.sim == "pysim":
-        from .cosim import run_pysim
+    if args.sim != "golden":
+        from .cosim import run_rtl
 
-        if not args.quiet:
+        def say(text):
+            if not args.quiet:
+                print(f"    {text}", file=sys.stderr, flush=True)
+
+        if args.sim == "pysim":
             # about 30 s to compile, then some 15 cycles per second on a busy frame
             minutes = (30 + res.cycles.total / 15) / 60
-            print(f"  RTL in the Amaranth simulator: {res.cycles.total} cycles to run, "
-                  f"about {minutes:.0f} min (use a small --triangles file for quick checks)",
-                  file=sys.stderr, flush=True)
+            say(f"RTL in the Amaranth simulator: {res.cycles.total} cycles to run, about "
+                f"{minutes:.0f} min (use a small --triangles file for quick checks)")
+        elif args.sim == "icarus":
+            say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, some "
+                "hundreds per second")
         sb = cfg.formats.subpixel_bits
-        def tick(cycles, pixels):
-            if not args.quiet:
-                print(f"    cycle {cycles} of {res.cycles.total}: {pixels} pixels",
-                      file=sys.stderr, flush=True)
-
-        co = run_pysim(res.frame, scene.quantised_verts(sb), scene.normals, cfg, res.gold,
-                       res.cycles, progress=tick)
-        progress.done("pysim")
-        res.sim = {"name": "pysim", "cycle_exact": co.cycle_exact}
+        co = run_rtl(args.sim, res.frame, scene.quantised_verts(sb), scene.normals, cfg,
+                     res.gold, res.cycles, progress=say)
+        progress.done(args.sim)
+        res.sim = {"name": args.sim, "cycle_exact": co.cycle_exact}
         res.rtl = co
     report = write_run(res, args.out, progress)
     if not args.quiet:

@@ -14,7 +14,7 @@ from arcshade.model.golden import GoldenResult
 
 from .stimulus import expected_pixels, triangle_records
 
-__all__ = ["CosimResult", "compare", "run_pysim"]
+__all__ = ["SIMULATORS", "CosimResult", "compare", "pixel_rows", "run_rtl", "run_pysim"]
 
 #: fields of a pixel record, in the order of :func:`expected_pixels`
 FIELDS = ("tri", "x", "y", "n0", "n1", "n2")
@@ -51,25 +51,75 @@ def compare(want: np.ndarray, got: np.ndarray, limit: int = 5) -> dict:
     return {"count": count, "first": first}
 
 
-def run_pysim(frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenResult,
-              cycles: CycleReport, *, ready: float = 1.0, seed: int = 0,
-              vcd: Path | None = None, progress=None) -> CosimResult:
-    """The :class:`~arcshade.hdl.pipeline.Pipeline` in the Amaranth
-    simulator on ``frame``'s stream; ``verts``, ``normals`` its input
-    (subpixel integers and float normals, input order)."""
-    from arcshade.hdl.pipeline import Pipeline
+def pixel_rows(fields: dict) -> np.ndarray:
+    """``(P, 6)`` int64 pixel rows (:data:`FIELDS`) from unpacked pixel
+    records (:meth:`~arcshade.sim.stream_files.Response.fields`)."""
+    cols = [fields["tri"], fields["x"], fields["y"],
+            *(fields[f"normal.{k}"] for k in range(3))]
+    return np.column_stack(cols).astype(np.int64).reshape(-1, 6)
 
-    from .pysim import run_stream
 
+#: the RTL simulators :func:`run_rtl` drives
+SIMULATORS = ("pysim", "icarus", "verilator")
+
+
+def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenResult,
+            cycles: CycleReport, *, ready: float = 1.0, seed: int = 0,
+            vcd: Path | None = None, progress=None, corrupt: int | None = None) -> CosimResult:
+    """The pipeline's RTL in simulator ``sim`` (one of :data:`SIMULATORS`)
+    on ``frame``'s stream, compared with the golden model; ``verts``,
+    ``normals`` the frame's input (subpixel integers and float normals,
+    input order).
+
+    ready : probability that the output is ready in a cycle (backpressure)
+    vcd : pysim only, write a waveform
+    progress : called with a line of text on long steps
+    corrupt : flip the low bit of this expected pixel's first normal lane,
+        to show that the comparison can fail
+    """
+    if sim not in SIMULATORS:
+        raise ValueError(f"unknown simulator {sim!r}")
     want = expected_pixels(frame, gold)
-    dut = Pipeline(cfg, frame.raster.width, frame.raster.height)
+    if corrupt is not None:
+        want = want.copy()
+        want[corrupt, 3] ^= 1
     recs = triangle_records(verts, normals, cfg)
     budget = 2 * cycles.total + 200 if ready >= 1 else int(8 * cycles.total / ready) + 200
-    run = run_stream(dut, recs, ready=ready, seed=seed, expect=len(want), max_cycles=budget,
-                     vcd=vcd, progress=progress)
-    got = np.array([[o["tri"], o["x"], o["y"], *o["normal"]] for o in run.outputs],
-                   dtype=np.int64).reshape(-1, 6)
+    width, height = frame.raster.width, frame.raster.height
+    if sim == "pysim":
+        from arcshade.hdl.pipeline import Pipeline
+
+        from .pysim import run_stream
+
+        def tick(c, n):
+            if progress is not None:
+                progress(f"cycle {c} of {cycles.total}: {n} pixels")
+
+        run = run_stream(Pipeline(cfg, width, height), recs, ready=ready, seed=seed,
+                         expect=len(want), max_cycles=budget, vcd=vcd, progress=tick)
+        got = np.array([[o["tri"], o["x"], o["y"], *o["normal"]] for o in run.outputs],
+                       dtype=np.int64).reshape(-1, 6)
+        out_cycles = np.asarray(run.out_cycles, dtype=np.int64)
+        simulated = run.cycles
+    else:
+        from arcshade.hdl.records import pixel_layout
+
+        if sim == "verilator":
+            from .verilator import run
+        else:
+            from .icarus import run
+        resp = run(cfg, width, height, recs, expect=len(want), max_cycles=budget,
+                   ready=ready, seed=seed, progress=progress)
+        got = pixel_rows(resp.fields(pixel_layout(cfg)))
+        out_cycles, simulated = resp.cycles, resp.total
     mism = compare(want, got)
-    total = run.out_cycles[-1] + 1 if run.out_cycles else run.cycles
-    exact = ready >= 1 and run.out_cycles == cycles.pixel_cycle.tolist()
-    return CosimResult("pysim", mism["count"] == 0, mism, total, cycles.total, exact)
+    total = int(out_cycles[-1]) + 1 if out_cycles.size else simulated
+    exact = (ready >= 1 and out_cycles.size == cycles.pixel_cycle.size
+             and bool(np.array_equal(out_cycles, cycles.pixel_cycle)))
+    return CosimResult(sim, mism["count"] == 0, mism, total, cycles.total, exact)
+
+
+def run_pysim(frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenResult,
+              cycles: CycleReport, **kw) -> CosimResult:
+    """:func:`run_rtl` in the Amaranth simulator."""
+    return run_rtl("pysim", frame, verts, normals, cfg, gold, cycles, **kw)

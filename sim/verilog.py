@@ -30,7 +30,8 @@ def generate(cfg: PipelineConfig, width: int, height: int) -> str:
     from amaranth.back import verilog
     from arcshade.hdl.pipeline import Pipeline
 
-    return verilog.convert(Pipeline(cfg, width, height), name=TOP)
+    # no source locations: the text depends only on the configuration
+    return verilog.convert(Pipeline(cfg, width, height), name=TOP, emit_src=False)
 
 
 def lint(path: Path) -> subprocess.CompletedProcess:

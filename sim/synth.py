@@ -1,0 +1,228 @@
+"""Synthesis and timing on a Lattice ECP5 (LFE5U-85F, CABGA381): yosys
+``synth_ecp5``, then nextpnr-ecp5, both read through their JSON reports.
+
+Each run also synthesises, places and routes :class:`MultiplierProbe` (a bare
+18 x 18 multiply, registered in and out) with the same flow, device and speed
+grade: its fmax, ``dsp_limit_mhz``, is what the device's multiplier allows,
+and ``fmax_mhz / dsp_limit_mhz`` says how close the design comes to it.
+Results are cached by configuration, screen, block, speed grade and flow.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from arcshade.model.config import PipelineConfig
+from arcshade.model.errors import InputError
+
+from .build_cache import cached_dir, config_key
+
+__all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component"]
+
+DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
+#: the pipeline, or one of its blocks on its own
+BLOCKS = ("pipeline", "setup", "rows", "spans")
+SPEEDS = (6, 7, 8)
+#: the clock constraint handed to nextpnr: above any reachable fmax, so that
+#: it optimises for speed and reports what it achieved
+TARGET_MHZ = 250
+#: cell types counted in the report
+CELLS = {"lut4": ("LUT4",), "carry": ("CCU2C",), "ff": ("TRELLIS_FF",),
+         "mult18x18d": ("MULT18X18D",), "alu54b": ("ALU54B",), "bram": ("DP16KD",),
+         "lutram": ("TRELLIS_DPR16X4",)}
+#: bump when the flow changes, to invalidate cached results
+FLOW_VERSION = 1
+
+
+class SynthError(RuntimeError):
+    """A synthesis or place-and-route step failed."""
+
+
+def _tool(name: str) -> list[str]:
+    exe = shutil.which(f"yowasp-{name}")
+    if exe is None:
+        raise SynthError(f"yowasp-{name} is not installed (pip install 'arcshade[synth]')")
+    return [exe]
+
+
+def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
+    """The Amaranth component for ``block`` (one of :data:`BLOCKS`)."""
+    if block == "pipeline":
+        from arcshade.hdl.pipeline import Pipeline
+
+        return Pipeline(cfg, width, height)
+    if block == "setup":
+        from arcshade.hdl.pipeline import TriangleSetup
+
+        return TriangleSetup(cfg, height)
+    if block == "rows":
+        from arcshade.hdl.row_unit import RowUnit
+
+        return RowUnit(cfg, width, height)
+    if block == "spans":
+        from arcshade.hdl.span_recurrence import SpanRecurrence
+
+        return SpanRecurrence(cfg)
+    raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
+
+
+@dataclass
+class FlowResult:
+    cells: dict
+    fmax_mhz: float
+    critical_path: dict
+    utilisation: dict
+    seconds: dict
+
+
+def _run(cmd, cwd: Path, log: Path, what: str):
+    with open(log, "w") as f:
+        r = subprocess.run(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
+    if r.returncode != 0:
+        tail = log.read_text(errors="replace").splitlines()[-15:]
+        raise SynthError(f"{what} failed (log {log}):\n" + "\n".join(tail))
+
+
+def _cells(stat: dict) -> dict:
+    by_type = (stat.get("design") or {}).get("num_cells_by_type")
+    if by_type is None:  # no design summary: sum the modules
+        by_type = {}
+        for mod in stat.get("modules", {}).values():
+            for k, v in mod.get("num_cells_by_type", {}).items():
+                by_type[k] = by_type.get(k, 0) + v
+    return {key: int(sum(by_type.get(t, 0) for t in types)) for key, types in CELLS.items()}
+
+
+def _critical_path(report: dict) -> dict:
+    paths = report.get("critical_paths") or []
+    if not paths:
+        return {}
+    worst = paths[0]
+    steps = worst.get("path", [])
+    logic = sum(s.get("delay", 0.0) for s in steps if s.get("type") == "logic")
+    routing = sum(s.get("delay", 0.0) for s in steps if s.get("type") == "routing")
+
+    def cell(end):
+        return (end or {}).get("cell", "?")
+
+    return {
+        "from": worst.get("from", steps[0]["from"]["cell"] if steps else "?"),
+        "to": worst.get("to", steps[-1]["to"]["cell"] if steps else "?"),
+        "delay_ns": round(sum(s.get("delay", 0.0) for s in steps), 3),
+        "logic_ns": round(logic, 3),
+        "routing_ns": round(routing, 3),
+        "logic_levels": sum(1 for s in steps if s.get("type") == "logic"),
+        "through": [cell(s.get("to")) for s in steps if s.get("type") == "logic"][:40],
+    }
+
+
+def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> FlowResult:
+    """yosys and nextpnr on one Verilog file, in ``work``."""
+    seconds = {}
+    t = time.perf_counter()
+    say(f"yosys synth_ecp5 {top}")
+    script = (f"read_verilog {verilog.name}; synth_ecp5 -top {top} -json {top}.json; "
+              f"tee -q -o {top}.stat.json stat -json")
+    _run(_tool("yosys") + ["-q", "-p", script], work, work / f"{top}.yosys.log", "yosys")
+    seconds["yosys"] = round(time.perf_counter() - t, 1)
+    t = time.perf_counter()
+    say(f"nextpnr-ecp5 {top} (speed grade {speed})")
+    _run(_tool("nextpnr-ecp5") + [
+        DEVICE["nextpnr"], "--package", DEVICE["package"], "--speed", str(speed),
+        "--json", f"{top}.json", "--freq", str(TARGET_MHZ), "--timing-allow-fail",
+        "--seed", "1", "--report", f"{top}.report.json", "-q",
+    ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5")
+    seconds["nextpnr"] = round(time.perf_counter() - t, 1)
+    stat = json.loads((work / f"{top}.stat.json").read_text())
+    report = json.loads((work / f"{top}.report.json").read_text())
+    fmax = report.get("fmax") or {}
+    if not fmax:
+        raise SynthError(f"nextpnr reported no clock for {top}")
+    achieved = min(v["achieved"] for v in fmax.values())
+    util = {k: {"used": v.get("used"), "available": v.get("available")}
+            for k, v in (report.get("utilization") or {}).items() if v.get("used")}
+    return FlowResult(_cells(stat), float(achieved), _critical_path(report), util, seconds)
+
+
+def _verilog_of(component, name: str) -> str:
+    from amaranth.back import verilog
+
+    from arcshade.hdl.serial_harness import SerialHarness
+
+    return verilog.convert(SerialHarness(component), name=name, emit_src=False)
+
+
+def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pipeline",
+               speed: int = 6, progress=None) -> dict:
+    """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record."""
+    if speed not in SPEEDS:
+        raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
+    component = block_component(cfg, width, height, block)
+
+    def say(text):
+        if progress is not None:
+            progress(text)
+
+    def probe_dir(d: Path):
+        from amaranth.back import verilog
+
+        from arcshade.hdl.multiplier_probe import MultiplierProbe
+
+        (d / "probe.v").write_text(verilog.convert(MultiplierProbe(18), name="probe",
+                                                   emit_src=False))
+        res = run_flow(d / "probe.v", "probe", speed, d, say)
+        (d / "result.json").write_text(json.dumps(res.__dict__))
+
+    def design_dir(d: Path):
+        say(f"generating Verilog for the {block} block")
+        (d / "design.v").write_text(_verilog_of(component, "design"))
+        res = run_flow(d / "design.v", "design", speed, d, say)
+        (d / "result.json").write_text(json.dumps(res.__dict__))
+
+    probe = json.loads((cached_dir("synth", config_key(
+        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir)
+        / "result.json").read_text())
+    design = json.loads((cached_dir("synth", config_key(
+        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION), design_dir)
+        / "result.json").read_text())
+    fmax, limit = design["fmax_mhz"], probe["fmax_mhz"]
+    return {
+        "device": {**{k: v for k, v in DEVICE.items() if k != "nextpnr"}, "speed": speed},
+        "block": block,
+        "screen": {"width": width, "height": height},
+        **design["cells"],
+        "fmax_mhz": round(fmax, 2),
+        "mpixel_per_s": round(fmax, 2) if block in ("pipeline", "spans") else None,
+        "dsp_limit_mhz": round(limit, 2),
+        "fmax_over_dsp_limit": round(fmax / limit, 3),
+        "critical_path": design["critical_path"],
+        "utilisation": design["utilisation"],
+        "tool_seconds": {"design": design["seconds"], "probe": probe["seconds"]},
+        "config": cfg.to_dict(),
+    }
+
+
+def summary_lines(rec: dict) -> list[str]:
+    cp = rec.get("critical_path") or {}
+    lines = [
+        f"{rec['block']} on {rec['device']['part']} speed {rec['device']['speed']}: "
+        f"{rec['lut4']} LUT4, {rec['carry']} CCU2C, {rec['ff']} FF, "
+        f"{rec['mult18x18d']} MULT18X18D, {rec['bram']} DP16KD",
+        f"fmax {rec['fmax_mhz']:.1f} MHz; multiplier limit {rec['dsp_limit_mhz']:.1f} MHz; "
+        f"ratio {rec['fmax_over_dsp_limit']:.3f}",
+    ]
+    if cp:
+        lines.append(f"critical path {cp['delay_ns']} ns ({cp['logic_levels']} logic levels, "
+                     f"{cp['logic_ns']} ns logic, {cp['routing_ns']} ns routing): "
+                     f"{cp['from']} -> {cp['to']}")
+    return lines
+
+
+if __name__ == "__main__":  # pragma: no cover - a quick manual check
+    print(json.dumps(synthesise(PipelineConfig(), 256, 256, block=sys.argv[1]), indent=1))
