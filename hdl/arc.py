@@ -9,14 +9,20 @@ three Amaranth values in the state format.
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Mux, Value
+from amaranth.hdl import Module, Mux, Value, signed
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import shift_round
-from .records import LANES, SHIFT_BITS
+from .records import LANES, SHIFT_BITS, diff_format
 from .scaled import SValue, clamp, node
 
-__all__ = ["ArcLogic"]
+__all__ = ["ArcLogic", "LANE_HEADROOM"]
+
+#: integer bits that lane words carry above their format: normals, tangents
+#: and differences are at most 2 in magnitude (a few LSB more after rounding),
+#: so words of the format's width plus these bits hold every value exactly
+#: and the intermediate products stay narrow
+LANE_HEADROOM = 2
 
 
 class ArcLogic:
@@ -37,10 +43,20 @@ class ArcLogic:
         st = f.state
         self.c6 = int(st.quantise(1.0 / 6.0))
         self.c45 = int(st.quantise(2.0 / 45.0))
+        self.lane_shape = signed(st.width + LANE_HEADROOM)
+        self.diff_shape = signed(diff_format(cfg).width + LANE_HEADROOM)
 
     # -- words ---------------------------------------------------------------
     def node(self, expr, name=None):
         return node(self.m, expr, name=name)
+
+    def lane(self, expr, name=None):
+        """A state-format lane value (normal, tangent, first difference)."""
+        return node(self.m, expr, self.lane_shape, name=name)
+
+    def dlane(self, expr, name=None):
+        """A difference-form ``D`` lane value, with its guard bits."""
+        return node(self.m, expr, self.diff_shape, name=name)
 
     def sr(self, v, shift):
         """``shift_round`` of ``v`` (made a signal first), as a signal."""
@@ -50,10 +66,11 @@ class ArcLogic:
         return self.sr(a * b, self.fs)
 
     def dot(self, a, b):
-        return self.sr(sum(a[k] * b[k] for k in range(LANES)), self.fs)
+        return self.lane(shift_round(self.node(sum(a[k] * b[k] for k in range(LANES))),
+                                     self.fs, self.rnd))
 
     def chord_x(self, a, b):
-        d = [self.node(b[k] - a[k]) for k in range(LANES)]
+        d = [self.lane(b[k] - a[k]) for k in range(LANES)]
         return self.sr(sum(v * v for v in d), self.fs + 1)
 
     def scaled(self, v, scale) -> SValue:
@@ -61,7 +78,10 @@ class ArcLogic:
 
     # -- lengths -------------------------------------------------------------
     def short_offset(self, d, inv: SValue):
-        return self.node(Mux(inv.is_above_one(), inv.scale_fixed(d, self.rnd, self.m), d))
+        # an offset below one step, in offset_frac bits (a short arc's offset
+        # over its length is below one too)
+        return node(self.m, Mux(inv.is_above_one(), inv.scale_fixed(d, self.rnd, self.m), d),
+                    signed(self.p + 3))
 
     # -- coefficients -------------------------------------------------------
     def arc_coefficient(self, x, inv_len: SValue) -> SValue:
@@ -103,20 +123,20 @@ class ArcLogic:
         m, fs, p, rnd = self.m, self.fs, self.p, self.rnd
         if c is None:
             c = self.dot(na, nb)
-        tang = [self.node(nb[i] - self.sr(c * na[i], fs)) for i in range(LANES)]
+        tang = [self.lane(nb[i] - self.sr(c * na[i], fs)) for i in range(LANES)]
         tt = self.node(sum(v * v for v in tang))
         inv_t = self.scaled(tt, -2 * fs).recip(m).sqrt(m)
         a = self.sin2(k).sqrt(m).mul(m, inv_t)
-        ts = [self.node(a.scale_fixed(tang[i], rnd, m)) for i in range(LANES)]
+        ts = [self.lane(a.scale_fixed(tang[i], rnd, m)) for i in range(LANES)]
         one_p = 1 << p
         d = Value.cast(d)
         g0 = self.scaled(d * d, -2 * p).mul(m, k).times_pow2(-1)
         g1 = self.scaled(2 * d + one_p, -p).mul(m, k).times_pow2(-1)
         g2 = self.scaled(d * (d + one_p), -2 * p).mul(m, k).times_pow2(-1)
-        n0 = [self.node(na[i] - self.node(g0.scale_fixed(na[i], rnd, m)) + self.sr(d * ts[i], p))
+        n0 = [self.lane(na[i] - self.lane(g0.scale_fixed(na[i], rnd, m)) + self.sr(d * ts[i], p))
               for i in range(LANES)]
-        d1 = [self.node(ts[i] - self.node(g2.scale_fixed(ts[i], rnd, m))
-                        - self.node(g1.scale_fixed(na[i], rnd, m)))
+        d1 = [self.lane(ts[i] - self.lane(g2.scale_fixed(ts[i], rnd, m))
+                        - self.lane(g1.scale_fixed(na[i], rnd, m)))
               for i in range(LANES)]
         return n0, d1
 
@@ -131,9 +151,9 @@ class ArcLogic:
         (difference: ``D`` in its guarded format; direct: ``D`` is
         ``N(t-1)``)."""
         if self.form is Form.DIRECT:
-            return [self.node(self.sr(prods[i], self.fs) - d[i]) for i in range(LANES)], list(n)
-        nd = [self.node(d[i] - self.sr(prods[i], coef["shift"])) for i in range(LANES)]
-        nn = [self.node(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)]
+            return [self.lane(self.sr(prods[i], self.fs) - d[i]) for i in range(LANES)], list(n)
+        nd = [self.dlane(d[i] - self.sr(prods[i], coef["shift"])) for i in range(LANES)]
+        nn = [self.lane(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)]
         return nn, nd
 
     def step(self, n, d, coef):
@@ -142,7 +162,7 @@ class ArcLogic:
         return self.combine(n, d, self.product(n, coef), coef)
 
     def widen(self, v):
-        return self.node(v << self.g) if self.form is Form.DIFFERENCE else v
+        return self.dlane(v << self.g) if self.form is Form.DIFFERENCE else v
 
     def prologue(self, n0, d1, c1):
         """``N(0) .. N(2p-1)`` by the one-step recurrence, and each phase's
@@ -150,7 +170,7 @@ class ArcLogic:
         p = self.lookahead
         coef = self.prepare(c1)
         first = [list(n0)]
-        n = [self.node(n0[i] + d1[i]) for i in range(LANES)]
+        n = [self.lane(n0[i] + d1[i]) for i in range(LANES)]
         d = [self.widen(d1[i]) if self.form is Form.DIFFERENCE else n0[i] for i in range(LANES)]
         for t in range(1, 2 * p):
             first.append(n)
@@ -159,7 +179,7 @@ class ArcLogic:
         phase = []
         for j in range(p):
             if self.form is Form.DIFFERENCE:
-                phase.append([self.widen(self.node(first[p + j][i] - first[j][i]))
+                phase.append([self.widen(self.lane(first[p + j][i] - first[j][i]))
                               for i in range(LANES)])
             else:
                 phase.append(first[j])

@@ -13,7 +13,8 @@ from __future__ import annotations
 from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed, unsigned
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
-__all__ = ["fixed_shape", "shift_round", "shift_left", "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
+__all__ = ["fixed_shape", "shift_round", "shift_left", "resize", "fit", "FixedFormat", "Overflow",
+           "Rounding"]
 
 
 def fixed_shape(fmt: FixedFormat) -> Shape:

@@ -32,15 +32,10 @@ class SerialHarness(wiring.Component):
     so : ``Out(1)`` -- XOR of the last output payload, registered
     """
 
-    si: In(1)
-    valid: In(1)
-    ready: In(1)
-    accepted: Out(1)
-    so: Out(1)
-
     def __init__(self, dut):
         self.dut = dut
-        super().__init__()
+        super().__init__({"si": In(1), "valid": In(1), "ready": In(1), "accepted": Out(1),
+                          "so": Out(1)})
 
     def elaborate(self, platform):
         m = Module()

@@ -173,10 +173,10 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     if cfg.method.mode is Mode.PER_TRIANGLE:
         # the longest scanline through V1: its far normal by nlerp on edge 0
         w = al.scaled(dy01, 0).div(m, al.scaled(dy02, 0))
-        nc = [node(m, n[0][i] + w.scale_fixed(node(m, n[2][i] - n[0][i]), f.rounding, m))
+        nc = [al.lane(n[0][i] + w.scale_fixed(al.lane(n[2][i] - n[0][i]), f.rounding, m))
               for i in range(LANES)]
         inv_norm = al.scaled(node(m, sum(v * v for v in nc)), -2 * f.state_frac).recip(m).sqrt(m)
-        nc = [node(m, inv_norm.scale_fixed(nc[i], f.rounding, m)) for i in range(LANES)]
+        nc = [al.lane(inv_norm.scale_fixed(nc[i], f.rounding, m)) for i in range(LANES)]
         x3 = al.chord_x(n[1], nc)
         abs_cross = node(m, Mux(cross < 0, -cross, cross))
         inv_m = al.scaled(node(m, dy02 * one), 0).div(m, al.scaled(abs_cross, 0))

@@ -55,6 +55,18 @@ def _parser() -> argparse.ArgumentParser:
     vl.add_argument("--height", type=int, default=256, help="screen height (default 256)")
     vl.add_argument("-o", "--output", metavar="FILE.v", type=Path, default=Path("pipeline.v"))
 
+    sy = sub.add_parser("synth", help="synthesise, place and route on an ECP5: area and fmax")
+    sy.add_argument("--config", metavar="FILE.toml", type=Path)
+    sy.add_argument("--speed", type=int, default=6, help="ECP5 speed grade: 6, 7 or 8 "
+                    "(default 6)")
+    sy.add_argument("--block", default="pipeline",
+                    help="pipeline (default), or one block: setup, rows, spans")
+    sy.add_argument("--width", type=int, default=256, help="screen width (default 256)")
+    sy.add_argument("--height", type=int, default=256, help="screen height (default 256)")
+    sy.add_argument("--out", metavar="DIR", type=Path, default=Path("out/synth"),
+                    help="output folder for synth.json (default: out/synth/)")
+    sy.add_argument("-q", "--quiet", action="store_true", help="no progress")
+
     cfg = sub.add_parser("config", help="print the default configuration as TOML")
     cfg.set_defaults()
     return p
@@ -120,15 +132,47 @@ def _cmd_verilog(args) -> int:
     from .verilog import generate
 
     cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
-    for key in ("width", "height"):
-        v = getattr(args, key)
-        if not 1 <= v <= 4096:
-            raise InputError(f"--{key}: {v} is outside [1, 4096]")
+    _screen(args)
     text = generate(cfg, args.width, args.height)
     out = args.output
     with staged_output(out.parent if str(out.parent) else Path(".")) as stage:
         (stage / out.name).write_text(text, encoding="utf-8")
     print(f"wrote {out} ({len(text.splitlines())} lines)")
+    return 0
+
+
+def _screen(args) -> None:
+    for key in ("width", "height"):
+        v = getattr(args, key)
+        if not 1 <= v <= 4096:
+            raise InputError(f"--{key}: {v} is outside [1, 4096]")
+
+
+def _cmd_synth(args) -> int:
+    import time
+
+    from .outputs import staged_output, write_json
+    from .synth import SynthError, summary_lines, synthesise
+
+    cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
+    _screen(args)
+    t0 = time.perf_counter()
+
+    def say(text):
+        if not args.quiet:
+            print(f"  {time.perf_counter() - t0:7.1f} s  {text}", file=sys.stderr, flush=True)
+
+    try:
+        rec = synthesise(cfg, args.width, args.height, block=args.block, speed=args.speed,
+                         progress=say)
+    except SynthError as e:
+        print(f"arcshade: synthesis failed: {e}", file=sys.stderr)
+        return 1
+    with staged_output(args.out) as stage:
+        write_json(stage / "synth.json", rec)
+    for line in summary_lines(rec):
+        print(line)
+    print(f"wrote {args.out}/synth.json")
     return 0
 
 
@@ -146,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(["run", *(argv or sys.argv[1:])])
     try:
         commands = {"run": _cmd_run, "bounds": _cmd_bounds, "verilog": _cmd_verilog,
-                    "config": _cmd_config}
+                    "config": _cmd_config, "synth": _cmd_synth}
         return commands[command](args)
     except InputError as e:
         print(f"arcshade: error: {e}", file=sys.stderr)

@@ -37,7 +37,7 @@ CELLS = {"lut4": ("LUT4",), "carry": ("CCU2C",), "ff": ("TRELLIS_FF",),
          "mult18x18d": ("MULT18X18D",), "alu54b": ("ALU54B",), "bram": ("DP16KD",),
          "lutram": ("TRELLIS_DPR16X4",)}
 #: bump when the flow changes, to invalidate cached results
-FLOW_VERSION = 1
+FLOW_VERSION = 2
 
 
 class SynthError(RuntimeError):
@@ -99,31 +99,44 @@ def _cells(stat: dict) -> dict:
     return {key: int(sum(by_type.get(t, 0) for t in types)) for key, types in CELLS.items()}
 
 
+def _readable(cell: str) -> str:
+    """A yosys-mapped cell name cut back to the signal it came from."""
+    for cut in ("_TRELLIS", "_LUT4", "_CCU2C", "_PFUMX", "_L6MUX", "$"):
+        if cut in cell:
+            cell = cell[: cell.index(cut)]
+    return cell
+
+
 def _critical_path(report: dict) -> dict:
+    """The worst path of nextpnr's report: its ends, delays and depth."""
     paths = report.get("critical_paths") or []
     if not paths:
         return {}
-    worst = paths[0]
-    steps = worst.get("path", [])
-    logic = sum(s.get("delay", 0.0) for s in steps if s.get("type") == "logic")
-    routing = sum(s.get("delay", 0.0) for s in steps if s.get("type") == "routing")
-
-    def cell(end):
-        return (end or {}).get("cell", "?")
-
+    steps = paths[0].get("path", [])
+    if not steps:
+        return {}
+    kinds = {}
+    for s in steps:
+        kinds[s.get("type")] = kinds.get(s.get("type"), 0.0) + s.get("delay", 0.0)
+    through = []
+    for s in steps:
+        name = _readable(s.get("to", {}).get("cell", "?"))
+        if s.get("type") == "logic" and (not through or through[-1] != name):
+            through.append(name)
     return {
-        "from": worst.get("from", steps[0]["from"]["cell"] if steps else "?"),
-        "to": worst.get("to", steps[-1]["to"]["cell"] if steps else "?"),
-        "delay_ns": round(sum(s.get("delay", 0.0) for s in steps), 3),
-        "logic_ns": round(logic, 3),
-        "routing_ns": round(routing, 3),
+        "from": _readable(steps[0]["from"]["cell"]),
+        "to": _readable(steps[-1]["to"]["cell"]),
+        "delay_ns": round(sum(kinds.values()), 3),
+        "logic_ns": round(kinds.get("logic", 0.0), 3),
+        "routing_ns": round(kinds.get("routing", 0.0), 3),
         "logic_levels": sum(1 for s in steps if s.get("type") == "logic"),
-        "through": [cell(s.get("to")) for s in steps if s.get("type") == "logic"][:40],
+        "through": through[:20],
     }
 
 
-def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> FlowResult:
-    """yosys and nextpnr on one Verilog file, in ``work``."""
+def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
+    """yosys and nextpnr on one Verilog file, in ``work``: leaves
+    ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.seconds.json`` there."""
     seconds = {}
     t = time.perf_counter()
     say(f"yosys synth_ecp5 {top}")
@@ -139,6 +152,12 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> FlowResult
         "--seed", "1", "--report", f"{top}.report.json", "-q",
     ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5")
     seconds["nextpnr"] = round(time.perf_counter() - t, 1)
+    (work / f"{top}.seconds.json").write_text(json.dumps(seconds))
+    (work / f"{top}.json").unlink()  # the netlist: large, and not needed again
+
+
+def read_flow(work: Path, top: str) -> FlowResult:
+    """The figures of a :func:`run_flow` in ``work``, from its JSON reports."""
     stat = json.loads((work / f"{top}.stat.json").read_text())
     report = json.loads((work / f"{top}.report.json").read_text())
     fmax = report.get("fmax") or {}
@@ -147,12 +166,12 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> FlowResult
     achieved = min(v["achieved"] for v in fmax.values())
     util = {k: {"used": v.get("used"), "available": v.get("available")}
             for k, v in (report.get("utilization") or {}).items() if v.get("used")}
+    seconds = json.loads((work / f"{top}.seconds.json").read_text())
     return FlowResult(_cells(stat), float(achieved), _critical_path(report), util, seconds)
 
 
 def _verilog_of(component, name: str) -> str:
     from amaranth.back import verilog
-
     from arcshade.hdl.serial_harness import SerialHarness
 
     return verilog.convert(SerialHarness(component), name=name, emit_src=False)
@@ -171,26 +190,22 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
     def probe_dir(d: Path):
         from amaranth.back import verilog
-
         from arcshade.hdl.multiplier_probe import MultiplierProbe
 
         (d / "probe.v").write_text(verilog.convert(MultiplierProbe(18), name="probe",
                                                    emit_src=False))
-        res = run_flow(d / "probe.v", "probe", speed, d, say)
-        (d / "result.json").write_text(json.dumps(res.__dict__))
+        run_flow(d / "probe.v", "probe", speed, d, say)
 
     def design_dir(d: Path):
         say(f"generating Verilog for the {block} block")
         (d / "design.v").write_text(_verilog_of(component, "design"))
-        res = run_flow(d / "design.v", "design", speed, d, say)
-        (d / "result.json").write_text(json.dumps(res.__dict__))
+        run_flow(d / "design.v", "design", speed, d, say)
 
-    probe = json.loads((cached_dir("synth", config_key(
-        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir)
-        / "result.json").read_text())
-    design = json.loads((cached_dir("synth", config_key(
-        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION), design_dir)
-        / "result.json").read_text())
+    probe = read_flow(cached_dir("synth", config_key(
+        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir), "probe")
+    design = read_flow(cached_dir("synth", config_key(
+        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION), design_dir), "design")
+    probe, design = probe.__dict__, design.__dict__
     fmax, limit = design["fmax_mhz"], probe["fmax_mhz"]
     return {
         "device": {**{k: v for k, v in DEVICE.items() if k != "nextpnr"}, "speed": speed},

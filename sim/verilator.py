@@ -18,7 +18,7 @@ from arcshade.hdl.records import pixel_layout
 from arcshade.hdl.triangle_setup import triangle_layout
 from arcshade.model.config import PipelineConfig
 
-from .build_cache import cached_dir, config_key, cached_verilog
+from .build_cache import cached_dir, cached_verilog, config_key
 from .stream_files import Response, read_response, write_stimulus
 from .verilog import TOP
 

@@ -1,0 +1,114 @@
+"""The generated Verilog in real simulators: cocotb + Icarus and the Verilator
+harness, on hard-case and random streams, every pixel equal to the golden
+model as integers and every pixel in the cycle the cycle model predicts; and
+the comparison shown to fail when an expected value is wrong."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from arcshade.model.cycles import cycle_model
+from arcshade.model.geometry import Frame
+from arcshade.model.golden import golden
+from arcshade.sim.cli import main
+from arcshade.sim.cosim import run_rtl
+from arcshade.sim.stimulus import expected_pixels, triangle_records
+
+from .hard_cases import CONFIGS, stream
+
+needs_icarus = pytest.mark.skipif(shutil.which("iverilog") is None,
+                                  reason="iverilog not installed")
+needs_verilator = pytest.mark.skipif(shutil.which("verilator") is None,
+                                     reason="verilator not installed")
+
+WIDTH, HEIGHT = 64, 28
+
+
+def prepared(name, seed=1, count=6):
+    cfg = CONFIGS[name][0]
+    scene = stream(WIDTH, HEIGHT, False, seed=seed, count=count)
+    sb = cfg.formats.subpixel_bits
+    verts = scene.quantised_verts(sb)
+    frame = Frame.build(verts, scene.normals, WIDTH, HEIGHT, sb)
+    gold = golden(frame, cfg)
+    return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing)
+
+
+@needs_icarus
+@pytest.mark.parametrize("name", ["default", "narrow"])
+def test_cocotb_icarus_bench_checks_every_pixel_and_cycle(name, tmp_path):
+    """The cocotb bench itself compares pixels and cycles (and fails the
+    cocotb test on a difference)."""
+    from arcshade.sim import icarus
+
+    cfg, scene, verts, frame, gold, cyc = prepared(name)
+    want = expected_pixels(frame, gold)
+    resp = icarus.run(cfg, WIDTH, HEIGHT, triangle_records(verts, scene.normals, cfg),
+                      expect=len(want), max_cycles=2 * cyc.total + 200, expected=want,
+                      expected_cycles=cyc.pixel_cycle, keep=tmp_path)
+    assert len(resp.cycles) == len(want) > 100
+    np.testing.assert_array_equal(resp.cycles, cyc.pixel_cycle)
+
+
+@needs_icarus
+def test_cocotb_bench_fails_on_a_corrupted_expectation(tmp_path):
+    from arcshade.sim import icarus
+
+    cfg, scene, verts, frame, gold, cyc = prepared("default")
+    want = expected_pixels(frame, gold).copy()
+    want[17, 4] += 1
+    with pytest.raises(AssertionError, match="1 pixels differ"):
+        icarus.run(cfg, WIDTH, HEIGHT, triangle_records(verts, scene.normals, cfg),
+                   expect=len(want), max_cycles=2 * cyc.total + 200, expected=want,
+                   keep=tmp_path)
+
+
+@needs_icarus
+def test_icarus_under_backpressure():
+    cfg, scene, verts, frame, gold, cyc = prepared("default", seed=4, count=3)
+    res = run_rtl("icarus", frame, verts, scene.normals, cfg, gold, cyc, ready=0.5, seed=2)
+    assert res.bit_exact, res.mismatches
+
+
+@needs_verilator
+@pytest.mark.parametrize("name", ["default", "narrow"])
+def test_verilator_is_bit_and_cycle_exact(name):
+    cfg, scene, verts, frame, gold, cyc = prepared(name, seed=5, count=40)
+    res = run_rtl("verilator", frame, verts, scene.normals, cfg, gold, cyc)
+    assert res.bit_exact, res.mismatches
+    assert res.cycle_exact and res.cycles_rtl == cyc.total
+    back = run_rtl("verilator", frame, verts, scene.normals, cfg, gold, cyc, ready=0.3, seed=7)
+    assert back.bit_exact and back.cycles_rtl > cyc.total
+
+
+@needs_verilator
+def test_verilator_comparison_can_fail():
+    cfg, scene, verts, frame, gold, cyc = prepared("narrow", seed=5, count=40)
+    res = run_rtl("verilator", frame, verts, scene.normals, cfg, gold, cyc, corrupt=123)
+    assert not res.bit_exact
+    assert res.mismatches["count"] == 1 and res.mismatches["first"][0]["index"] == 123
+
+
+@pytest.mark.parametrize("sim", [
+    pytest.param("icarus", marks=needs_icarus),
+    pytest.param("verilator", marks=needs_verilator),
+])
+def test_cli_reports_the_rtl_comparison(sim, tmp_path):
+    """``arcshade run --sim S --triangles FILE`` on hard cases plus random
+    triangles: bit exact, with RTL-measured cycles in the report."""
+    cfg, scene, verts, frame, gold, cyc = prepared("default", seed=8, count=5)
+    tri = tmp_path / "tris.json"
+    tri.write_text(json.dumps({"width": WIDTH, "height": HEIGHT, "triangles": [
+        {"v": scene.verts[t].tolist(), "n": scene.normals[t].tolist()}
+        for t in range(len(scene.verts))]}))
+    out = tmp_path / "out"
+    assert main(["run", "--sim", sim, "--triangles", str(tri), "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["sim"] == {"name": sim, "cycle_exact": True}
+    assert rep["bit_exact"] is True and rep["mismatches"]["count"] == 0
+    assert rep["cycles"]["total"] == cyc.total
+    with np.load(out / "pixels.npz") as px:
+        assert len(px["x"]) == len(expected_pixels(frame, gold))
