@@ -46,8 +46,9 @@ def time_golden(scene, cfg, repeat=5):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--triangles", type=int, default=60,
-                    help="triangles of the default scene in the common workload (default 60)")
+    ap.add_argument("--triangles", type=int, default=2,
+                    help="the common workload: this many of the default scene's largest "
+                    "triangles (default 2: 240 pixels, 300 cycles)")
     ap.add_argument("--frame-size", type=int, default=1024,
                     help="the full-frame Verilator check (default 1024; 0 to skip)")
     ap.add_argument("--skip", default="", help="comma-separated simulators to leave out")
@@ -59,9 +60,14 @@ def main() -> int:
         print(f"    {text}", file=sys.stderr, flush=True)
 
     full = default_scene(256)
-    # the workload: the first triangles of the default scene that cover pixels
-    scene = ScreenTriangles(full.width, full.height, full.verts[:args.triangles],
-                            full.normals[:args.triangles], name=f"{full.name}[:{args.triangles}]")
+    # the workload: the largest triangles (long spans, as in a real frame),
+    # few enough for the event-driven simulators
+    v = full.verts
+    area = np.abs((v[:, 1, 0] - v[:, 0, 0]) * (v[:, 2, 1] - v[:, 0, 1])
+                  - (v[:, 1, 1] - v[:, 0, 1]) * (v[:, 2, 0] - v[:, 0, 0]))
+    pick = np.sort(np.argsort(-area, kind="stable")[:args.triangles])
+    scene = ScreenTriangles(full.width, full.height, v[pick], full.normals[pick],
+                            name=f"{full.name}, {args.triangles} largest triangles")
     g_time, verts, frame, gold, cyc = time_golden(scene, cfg)
     pixels = gold.raw.shape[0]
     print(f"workload: {scene.name}, {len(scene.verts)} triangles, {pixels} pixels, "

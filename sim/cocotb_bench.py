@@ -60,13 +60,18 @@ async def stream_matches_golden_model(dut):
 
     out_cycles, out_words = [], []
     k = c = 0
+    driven = (None, None, None)  # write a port only when its value changes
     while c < max_cycles and len(out_words) < expect:
         have = k < len(words)
-        dut.i__valid.value = int(have)
-        if have:
-            dut.i__payload.value = words[k]
         ready = ready_p >= 1 or rng.random() < ready_p
-        dut.o__ready.value = int(ready)
+        now = (int(have), words[k] if have else driven[1], int(ready))
+        if now[0] != driven[0]:
+            dut.i__valid.value = now[0]
+        if now[1] != driven[1]:
+            dut.i__payload.value = now[1]
+        if now[2] != driven[2]:
+            dut.o__ready.value = now[2]
+        driven = now
         dut.clk.value = 0
         await Timer(HALF_PERIOD_NS, unit="ns")  # the inputs' logic settles
         took = have and int(dut.i__ready.value)

@@ -70,14 +70,18 @@ def run(cfg: PipelineConfig, width: int, height: int, records: list[dict], *,
                 arrays["cycles"] = expected_cycles
             np.savez(work / "expected.npz", **arrays)
             env["ARCSHADE_EXPECTED"] = str(work / "expected.npz")
-        results = get_runner("icarus").test(
-            test_module="arcshade.sim.cocotb_bench", hdl_toplevel=TOP, build_dir=build_dir,
-            test_dir=work, extra_env={**os.environ, **env}, timescale=TIMESCALE,
-            log_file=work / "sim.log")
+        try:
+            results = get_runner("icarus").test(
+                test_module="arcshade.sim.cocotb_bench", hdl_toplevel=TOP,
+                hdl_toplevel_lang="verilog", build_dir=build_dir,
+                test_dir=work, extra_env={**os.environ, **env}, timescale=TIMESCALE,
+                log_file=work / "sim.log")
+            failed = get_results(results)[1]
+        except SystemExit:  # the runner exits when a cocotb test failed
+            failed = 1
         if not resp.exists():
             raise RuntimeError(f"the cocotb bench wrote no response; see {work / 'sim.log'}")
         response = read_response(resp, pixel_layout(cfg).size)
-        _, failed = get_results(results)
         if failed:
             log = (work / "sim.log").read_text(errors="replace")
             lines = [ln for ln in log.splitlines() if "AssertionError" in ln or "differ" in ln]

@@ -70,3 +70,13 @@ CONFIGS = {
     "per-scanline-corrected": (PipelineConfig().replace(
         method={"mode": "per-scanline", "setup": "corrected"}), False),
 }
+
+
+def toml_of(cfg: PipelineConfig) -> str:
+    """``cfg`` as a configuration file (its sections hold scalars only)."""
+    lines = []
+    for section, values in cfg.to_dict().items():
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {v!r}" if not isinstance(v, str) else f'{k} = "{v}"'
+                  for k, v in values.items()]
+    return "\n".join(lines) + "\n"

@@ -13,11 +13,12 @@ import pytest
 from arcshade.model.cycles import cycle_model
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
+from arcshade.model.scenes import ScreenTriangles
 from arcshade.sim.cli import main
 from arcshade.sim.cosim import run_rtl
 from arcshade.sim.stimulus import expected_pixels, triangle_records
 
-from .hard_cases import CONFIGS, stream
+from .hard_cases import CONFIGS, stream, toml_of
 
 needs_icarus = pytest.mark.skipif(shutil.which("iverilog") is None,
                                   reason="iverilog not installed")
@@ -27,9 +28,14 @@ needs_verilator = pytest.mark.skipif(shutil.which("verilator") is None,
 WIDTH, HEIGHT = 64, 28
 
 
-def prepared(name, seed=1, count=6):
+def prepared(name, seed=1, count=6, cases=None):
+    """The stimulus, the golden model's answer and the cycle model's for a
+    stream of hard cases (all, or those listed in ``cases``) and ``count``
+    random triangles."""
     cfg = CONFIGS[name][0]
     scene = stream(WIDTH, HEIGHT, False, seed=seed, count=count)
+    if cases is not None:
+        scene = ScreenTriangles(WIDTH, HEIGHT, scene.verts[cases], scene.normals[cases])
     sb = cfg.formats.subpixel_bits
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, WIDTH, HEIGHT, sb)
@@ -37,40 +43,47 @@ def prepared(name, seed=1, count=6):
     return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing)
 
 
+# Icarus evaluates this design at about one cycle per second in the default
+# configuration and ten in the narrow one (docs/simulators.md), so its streams
+# are short: a few hard cases, about 100 cycles
+FOUR_HARD_CASES = [1, 3, 4, 5]  # tiny angles, one- and two-pixel spans, one row
+
+
 @needs_icarus
-@pytest.mark.parametrize("name", ["default", "narrow"])
-def test_cocotb_icarus_bench_checks_every_pixel_and_cycle(name, tmp_path):
-    """The cocotb bench itself compares pixels and cycles (and fails the
-    cocotb test on a difference)."""
+@pytest.mark.parametrize("name, cases, ready", [
+    ("default", FOUR_HARD_CASES, 1.0),
+    ("narrow", [1, 2, 3, 5], 0.6),  # tiny angles, the threshold, one pixel, one row
+])
+def test_cocotb_icarus_bench_checks_every_pixel(name, cases, ready, tmp_path):
+    """The cocotb bench itself compares the pixels and, with the output
+    always ready, their cycles (failing the cocotb test on a difference);
+    under random backpressure the same pixels come out, in order."""
     from arcshade.sim import icarus
 
-    cfg, scene, verts, frame, gold, cyc = prepared(name)
+    cfg, scene, verts, frame, gold, cyc = prepared(name, cases=cases)
     want = expected_pixels(frame, gold)
+    budget = int(4 * cyc.total / ready) + 200
     resp = icarus.run(cfg, WIDTH, HEIGHT, triangle_records(verts, scene.normals, cfg),
-                      expect=len(want), max_cycles=2 * cyc.total + 200, expected=want,
-                      expected_cycles=cyc.pixel_cycle, keep=tmp_path)
-    assert len(resp.cycles) == len(want) > 100
-    np.testing.assert_array_equal(resp.cycles, cyc.pixel_cycle)
+                      expect=len(want), max_cycles=budget, ready=ready, seed=3,
+                      expected=want, expected_cycles=cyc.pixel_cycle, keep=tmp_path)
+    assert len(resp.cycles) == len(want) > 30
+    if ready >= 1:
+        np.testing.assert_array_equal(resp.cycles, cyc.pixel_cycle)
+    else:
+        assert resp.cycles[-1] > cyc.pixel_cycle[-1]
 
 
 @needs_icarus
 def test_cocotb_bench_fails_on_a_corrupted_expectation(tmp_path):
     from arcshade.sim import icarus
 
-    cfg, scene, verts, frame, gold, cyc = prepared("default")
+    cfg, scene, verts, frame, gold, cyc = prepared("narrow", cases=FOUR_HARD_CASES)
     want = expected_pixels(frame, gold).copy()
     want[17, 4] += 1
     with pytest.raises(AssertionError, match="1 pixels differ"):
         icarus.run(cfg, WIDTH, HEIGHT, triangle_records(verts, scene.normals, cfg),
                    expect=len(want), max_cycles=2 * cyc.total + 200, expected=want,
                    keep=tmp_path)
-
-
-@needs_icarus
-def test_icarus_under_backpressure():
-    cfg, scene, verts, frame, gold, cyc = prepared("default", seed=4, count=3)
-    res = run_rtl("icarus", frame, verts, scene.normals, cfg, gold, cyc, ready=0.5, seed=2)
-    assert res.bit_exact, res.mismatches
 
 
 @needs_verilator
@@ -99,13 +112,16 @@ def test_verilator_comparison_can_fail():
 def test_cli_reports_the_rtl_comparison(sim, tmp_path):
     """``arcshade run --sim S --triangles FILE`` on hard cases plus random
     triangles: bit exact, with RTL-measured cycles in the report."""
-    cfg, scene, verts, frame, gold, cyc = prepared("default", seed=8, count=5)
+    name, cases = ("narrow", FOUR_HARD_CASES) if sim == "icarus" else ("default", None)
+    cfg, scene, verts, frame, gold, cyc = prepared(name, seed=8, count=5, cases=cases)
+    (tmp_path / "cfg.toml").write_text(toml_of(cfg))
     tri = tmp_path / "tris.json"
     tri.write_text(json.dumps({"width": WIDTH, "height": HEIGHT, "triangles": [
         {"v": scene.verts[t].tolist(), "n": scene.normals[t].tolist()}
         for t in range(len(scene.verts))]}))
     out = tmp_path / "out"
-    assert main(["run", "--sim", sim, "--triangles", str(tri), "--out", str(out), "-q"]) == 0
+    assert main(["run", "--sim", sim, "--triangles", str(tri), "--config",
+                 str(tmp_path / "cfg.toml"), "--out", str(out), "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["sim"] == {"name": sim, "cycle_exact": True}
     assert rep["bit_exact"] is True and rep["mismatches"]["count"] == 0
