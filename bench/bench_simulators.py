@@ -98,7 +98,8 @@ def main() -> int:
         print(f"{name:<14}{wall:9.3f}{rate:13.4g}{px / wall:13.4g}{rate / ref_rate:10.4g}"
               f"{str(exact):>7}{b}")
     print("(golden model: frame setup, model and cycle model; RTL rows: stimulus, simulation, "
-          "read-back and comparison)")
+          "read-back and comparison; pysim includes its elaboration, about 15 s; verilator on "
+          "300 cycles is mostly process start-up: see the full frame below)")
 
     if args.frame_size and "verilator" not in skip:
         n = args.frame_size
@@ -118,9 +119,13 @@ def main() -> int:
         print(f"\n{n} x {n} default scene in Verilator: {gold.raw.shape[0]} pixels, "
               f"{res.cycles_rtl} cycles, bit exact {res.bit_exact}, cycle exact "
               f"{res.cycle_exact}, mismatches {res.mismatches['count']}")
-        print(f"  wall {wall:.1f} s (model {t_model:.1f} s, RTL run and check "
-              f"{wall - t_model:.1f} s: {res.cycles_rtl / (wall - t_model):.4g} cycles/s); "
-              f"build {build:.1f} s (cached after the first run)")
+        print(f"  wall {wall:.1f} s: model {t_model:.1f} s, RTL run and check "
+              f"{wall - t_model:.1f} s ({res.cycles_rtl / (wall - t_model):.4g} cycles/s), of "
+              f"which the harness {res.sim_seconds:.1f} s "
+              f"({res.cycles_rtl / res.sim_seconds:.4g} cycles/s, "
+              f"{gold.raw.shape[0] / res.sim_seconds:.4g} pixels/s, "
+              f"{res.cycles_rtl / res.sim_seconds / ref_rate:.4g} x pysim)")
+        print(f"  build {build:.1f} s (cached after the first run)")
     return 0
 
 

@@ -28,6 +28,7 @@ class CosimResult:
     cycles_rtl: int
     cycles_model: int
     cycle_exact: bool
+    sim_seconds: float = 0.0  # the simulator's own run time (Verilator), else 0
 
     def report(self) -> dict:
         return {"bit_exact": self.bit_exact, "mismatches": self.mismatches,
@@ -86,6 +87,7 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
     recs = triangle_records(verts, normals, cfg)
     budget = 2 * cycles.total + 200 if ready >= 1 else int(8 * cycles.total / ready) + 200
     width, height = frame.raster.width, frame.raster.height
+    seconds = 0.0
     if sim == "pysim":
         from arcshade.hdl.pipeline import Pipeline
 
@@ -112,11 +114,12 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
                    ready=ready, seed=seed, progress=progress)
         got = pixel_rows(resp.fields(pixel_layout(cfg)))
         out_cycles, simulated = resp.cycles, resp.total
+        seconds = resp.seconds
     mism = compare(want, got)
     total = int(out_cycles[-1]) + 1 if out_cycles.size else simulated
     exact = (ready >= 1 and out_cycles.size == cycles.pixel_cycle.size
              and bool(np.array_equal(out_cycles, cycles.pixel_cycle)))
-    return CosimResult(sim, mism["count"] == 0, mism, total, cycles.total, exact)
+    return CosimResult(sim, mism["count"] == 0, mism, total, cycles.total, exact, seconds)
 
 
 def run_pysim(frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenResult,

@@ -33,11 +33,13 @@ STIMULUS, RESPONSE = 1, 2
 @dataclass
 class Response:
     """What a simulator produced: ``cycles`` (N,) int64, the cycle of each
-    output transfer; ``records`` (N, B) uint8; ``total`` the cycles simulated."""
+    output transfer; ``records`` (N, B) uint8; ``total`` the cycles simulated;
+    ``seconds`` the wall time of the simulation alone."""
 
     cycles: np.ndarray
     records: np.ndarray
     total: int
+    seconds: float = 0.0  # the simulator's own run time, where measured
 
     def fields(self, layout) -> dict:
         """The records' scalar fields, ``{name: (N,) int64}``."""

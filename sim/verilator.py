@@ -11,6 +11,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import tempfile
+import time
 from importlib.resources import files
 from pathlib import Path
 
@@ -70,8 +71,12 @@ def run(cfg: PipelineConfig, width: int, height: int, records: list[dict], *,
     with tempfile.TemporaryDirectory(prefix="arcshade-verilator-") as tmp:
         stim, resp = Path(tmp) / "stimulus.bin", Path(tmp) / "response.bin"
         write_stimulus(stim, triangle_layout(cfg), records)
+        t = time.perf_counter()
         r = subprocess.run([str(exe), str(stim), str(resp), repr(float(ready)), str(seed),
                             str(expect), str(max_cycles)], capture_output=True, text=True)
+        seconds = time.perf_counter() - t
         if r.returncode != 0:
             raise RuntimeError(f"verilator harness failed: {r.stderr.strip()}")
-        return read_response(resp, pixel_layout(cfg).size)
+        response = read_response(resp, pixel_layout(cfg).size)
+        response.seconds = seconds
+        return response
