@@ -97,8 +97,10 @@ def _cmd_run(args) -> int:
             say(f"RTL in the Amaranth simulator: {res.cycles.total} cycles to run, about "
                 f"{minutes:.0f} min (use a small --triangles file for quick checks)")
         elif args.sim == "icarus":
-            say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, some "
-                "hundreds per second")
+            # one to ten cycles per second, depending on the word lengths
+            # (docs/simulators.md): for small --triangles files
+            say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, about "
+                f"{res.cycles.total / 3 / 60:.0f} min (use a small --triangles file)")
         sb = cfg.formats.subpixel_bits
         co = run_rtl(args.sim, res.frame, scene.quantised_verts(sb), scene.normals, cfg,
                      res.gold, res.cycles, progress=say)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -182,7 +181,8 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
     """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record."""
     if speed not in SPEEDS:
         raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
-    component = block_component(cfg, width, height, block)
+    if block not in BLOCKS:
+        raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
 
     def say(text):
         if progress is not None:
@@ -198,6 +198,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
     def design_dir(d: Path):
         say(f"generating Verilog for the {block} block")
+        component = block_component(cfg, width, height, block)
         (d / "design.v").write_text(_verilog_of(component, "design"))
         run_flow(d / "design.v", "design", speed, d, say)
 
@@ -238,6 +239,3 @@ def summary_lines(rec: dict) -> list[str]:
                      f"{cp['from']} -> {cp['to']}")
     return lines
 
-
-if __name__ == "__main__":  # pragma: no cover - a quick manual check
-    print(json.dumps(synthesise(PipelineConfig(), 256, 256, block=sys.argv[1]), indent=1))
