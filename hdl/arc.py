@@ -146,15 +146,33 @@ class ArcLogic:
         factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
         return [self.node(n[i] * factor) for i in range(LANES)]
 
+    def scale_products(self, prods, coef):
+        """The products brought to the lanes' scale: ``N * mant`` rounded by
+        the coefficient's shift (a barrel shifter), or ``N * 2c`` by the state
+        fraction. The first part of :meth:`combine`, on its own so that a
+        pipeline can register it."""
+        shift = self.fs if self.form is Form.DIRECT else coef["shift"]
+        return [self.sr(prods[i], shift) for i in range(LANES)]
+
+    def difference(self, d, scaled):
+        """The new difference ``D' = D - k N`` (difference form; the direct
+        form's ``2c N - N(t-1)``)."""
+        if self.form is Form.DIRECT:
+            return [self.lane(scaled[i] - d[i]) for i in range(LANES)]
+        return [self.dlane(d[i] - scaled[i]) for i in range(LANES)]
+
+    def advance(self, n, nd):
+        """``(N', D')`` from ``N`` and the new difference (direct: ``D`` is
+        ``N(t-1)``)."""
+        if self.form is Form.DIRECT:
+            return nd, list(n)
+        return [self.lane(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)], nd
+
     def combine(self, n, d, prods, coef):
         """The rest of one step, from the products: ``(N', D')``
         (difference: ``D`` in its guarded format; direct: ``D`` is
         ``N(t-1)``)."""
-        if self.form is Form.DIRECT:
-            return [self.lane(self.sr(prods[i], self.fs) - d[i]) for i in range(LANES)], list(n)
-        nd = [self.dlane(d[i] - self.sr(prods[i], coef["shift"])) for i in range(LANES)]
-        nn = [self.lane(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)]
-        return nn, nd
+        return self.advance(n, self.difference(d, self.scale_products(prods, coef)))
 
     def step(self, n, d, coef):
         """One step of the recurrence on lanes (``coef`` as from

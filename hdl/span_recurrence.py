@@ -94,23 +94,42 @@ class SpanRecurrence(wiring.Component):
         if p == 1:
             nxt_n, nxt_d = al.step(n, d, coef)
         else:
-            # p - 1 registers between the multiplier and the update
+            # p - 1 registers between the multiplier and the update. The first
+            # holds the products; with p >= 3 the second holds them scaled (the
+            # barrel shifter), with p >= 4 the third the new difference, so the
+            # loop's multiply, shift, subtract and add each get a cycle. The
+            # rest are plain delays. The words are the same at every stage.
+            factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
+            width = [len(n[0]) + len(factor) + 1, len(d[0]) + 2, len(d[0]) + 2]
             stages = []
             for s in range(p - 1):
                 sn = Signal(lanes_of(st), name=f"loop_n_{s}")
                 sd = Signal(d.shape(), name=f"loop_d_{s}")
-                factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
-                sp = [Signal(signed(len(n[0]) + len(factor) + 1), name=f"loop_p_{s}_{k}")
+                sv = [Signal(signed(width[min(s, 2)]), name=f"loop_v_{s}_{k}")
                       for k in range(LANES)]
-                stages.append((sn, sd, sp))
+                stages.append((sn, sd, sv))
+            kinds = ["product", "scaled", "difference"][: p - 1] + ["delay"] * max(0, p - 4)
             with m.If(advance):
-                sn, sd, sp = stages[0]
+                sn, sd, sv = stages[0]
                 m.d.sync += [sn.eq(n), sd.eq(d)]
-                m.d.sync += [sp[k].eq(v) for k, v in enumerate(al.product(n, coef))]
-                for (an, ad, ap), (bn, bd, bp) in zip(stages, stages[1:], strict=False):
-                    m.d.sync += [bn.eq(an), bd.eq(ad)] + [bp[k].eq(ap[k]) for k in range(LANES)]
-            ln, ld, lp = stages[-1]
-            nxt_n, nxt_d = al.combine(ln, ld, lp, coef)
+                m.d.sync += [sv[k].eq(v) for k, v in enumerate(al.product(n, coef))]
+                for s in range(1, p - 1):
+                    (an, ad, av), (bn, bd, bv) = stages[s - 1], stages[s]
+                    if kinds[s] == "scaled":
+                        new = al.scale_products(av, coef)
+                    elif kinds[s] == "difference":
+                        new = al.difference(ad, av)
+                    else:
+                        new = av
+                    m.d.sync += [bn.eq(an), bd.eq(ad)] + [bv[k].eq(new[k]) for k in range(LANES)]
+            ln, ld, lv = stages[-1]
+            last_kind = kinds[p - 2]
+            if last_kind == "product":
+                nxt_n, nxt_d = al.combine(ln, ld, lv, coef)
+            elif last_kind == "scaled":
+                nxt_n, nxt_d = al.advance(ln, al.difference(ld, lv))
+            else:
+                nxt_n, nxt_d = al.advance(ln, lv)
 
         with m.If(advance):
             # emit step t into the output pipeline
