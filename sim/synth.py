@@ -20,7 +20,7 @@ from pathlib import Path
 from arcshade.model.config import PipelineConfig
 from arcshade.model.errors import InputError
 
-from .build_cache import cached_dir, config_key
+from .build_cache import cache_root, cached_dir, config_key
 
 __all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component"]
 
@@ -36,7 +36,7 @@ CELLS = {"lut4": ("LUT4",), "carry": ("CCU2C",), "ff": ("TRELLIS_FF",),
          "mult18x18d": ("MULT18X18D",), "alu54b": ("ALU54B",), "bram": ("DP16KD",),
          "lutram": ("TRELLIS_DPR16X4",)}
 #: bump when the flow changes, to invalidate cached results
-FLOW_VERSION = 2
+FLOW_VERSION = 3
 
 
 class SynthError(RuntimeError):
@@ -78,6 +78,7 @@ class FlowResult:
     critical_path: dict
     utilisation: dict
     seconds: dict
+    mapper: str  # "abc9", or "abc" where ABC9 failed
 
 
 def _run(cmd, cwd: Path, log: Path, what: str):
@@ -85,7 +86,9 @@ def _run(cmd, cwd: Path, log: Path, what: str):
         r = subprocess.run(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
     if r.returncode != 0:
         tail = log.read_text(errors="replace").splitlines()[-15:]
-        raise SynthError(f"{what} failed (log {log}):\n" + "\n".join(tail))
+        kept = cache_root() / "synth" / f"failed-{log.name}"
+        shutil.copyfile(log, kept)  # the work folder goes when the build fails
+        raise SynthError(f"{what} failed (log {kept}):\n" + "\n".join(tail))
 
 
 def _cells(stat: dict) -> dict:
@@ -133,15 +136,32 @@ def _critical_path(report: dict) -> dict:
     }
 
 
+def _yosys(verilog: Path, top: str, work: Path, abc9: bool) -> None:
+    if abc9:
+        synth = f"synth_ecp5 -top {top} -json {top}.json"
+    else:  # synth_ecp5's own script, with classic ABC in place of its ABC9 LUT mapping
+        synth = (f"synth_ecp5 -top {top} -run :map_luts; "
+                 "techmap -map +/lattice/latches_map.v; abc -lut 4; clean; "
+                 f"synth_ecp5 -top {top} -json {top}.json -run map_cells:")
+    script = f"read_verilog {verilog.name}; {synth}; tee -q -o {top}.stat.json stat -json"
+    _run(_tool("yosys") + ["-p", script], work, work / f"{top}.yosys.log", "yosys")
+
+
 def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
     """yosys and nextpnr on one Verilog file, in ``work``: leaves
-    ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.seconds.json`` there."""
+    ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there."""
     seconds = {}
     t = time.perf_counter()
     say(f"yosys synth_ecp5 {top}")
-    script = (f"read_verilog {verilog.name}; synth_ecp5 -top {top} -json {top}.json; "
-              f"tee -q -o {top}.stat.json stat -json")
-    _run(_tool("yosys") + ["-q", "-p", script], work, work / f"{top}.yosys.log", "yosys")
+    mapper = "abc9"
+    try:
+        _yosys(verilog, top, work, abc9=True)
+    except SynthError:
+        # ABC9 fails on some large netlists without a message; the classic
+        # ABC mapping is the flow's fallback, and the record says so
+        say(f"yosys synth_ecp5 {top}: ABC9 failed, mapping with ABC")
+        mapper = "abc"
+        _yosys(verilog, top, work, abc9=False)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
     say(f"nextpnr-ecp5 {top} (speed grade {speed})")
@@ -151,7 +171,7 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
         "--seed", "1", "--report", f"{top}.report.json", "-q",
     ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5")
     seconds["nextpnr"] = round(time.perf_counter() - t, 1)
-    (work / f"{top}.seconds.json").write_text(json.dumps(seconds))
+    (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))
     (work / f"{top}.json").unlink()  # the netlist: large, and not needed again
 
 
@@ -165,8 +185,9 @@ def read_flow(work: Path, top: str) -> FlowResult:
     achieved = min(v["achieved"] for v in fmax.values())
     util = {k: {"used": v.get("used"), "available": v.get("available")}
             for k, v in (report.get("utilization") or {}).items() if v.get("used")}
-    seconds = json.loads((work / f"{top}.seconds.json").read_text())
-    return FlowResult(_cells(stat), float(achieved), _critical_path(report), util, seconds)
+    flow = json.loads((work / f"{top}.flow.json").read_text())
+    return FlowResult(_cells(stat), float(achieved), _critical_path(report), util,
+                      flow["seconds"], flow["mapper"])
 
 
 def _verilog_of(component, name: str) -> str:
@@ -219,6 +240,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         "fmax_over_dsp_limit": round(fmax / limit, 3),
         "critical_path": design["critical_path"],
         "utilisation": design["utilisation"],
+        "mapper": design["mapper"],
         "tool_seconds": {"design": design["seconds"], "probe": probe["seconds"]},
         "config": cfg.to_dict(),
     }
