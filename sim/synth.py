@@ -81,10 +81,24 @@ class FlowResult:
     mapper: str  # "abc9", or "abc" where ABC9 failed
 
 
-def _run(cmd, cwd: Path, log: Path, what: str):
+#: seconds between "still running" lines while a tool works
+HEARTBEAT_S = 60
+
+
+def _run(cmd, cwd: Path, log: Path, what: str, say=None):
+    """Run a tool into ``log``; say every :data:`HEARTBEAT_S` seconds that it
+    is still running (a whole pipeline keeps yosys busy for a long time)."""
+    t0 = time.perf_counter()
     with open(log, "w") as f:
-        r = subprocess.run(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
-    if r.returncode != 0:
+        proc = subprocess.Popen(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
+        while True:
+            try:
+                proc.wait(timeout=HEARTBEAT_S)
+                break
+            except subprocess.TimeoutExpired:
+                if say is not None:
+                    say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)")
+    if proc.returncode != 0:
         tail = log.read_text(errors="replace").splitlines()[-15:]
         kept = cache_root() / "synth" / f"failed-{log.name}"
         shutil.copyfile(log, kept)  # the work folder goes when the build fails
@@ -136,7 +150,7 @@ def _critical_path(report: dict) -> dict:
     }
 
 
-def _yosys(verilog: Path, top: str, work: Path, abc9: bool) -> None:
+def _yosys(verilog: Path, top: str, work: Path, abc9: bool, say=None) -> None:
     if abc9:
         synth = f"synth_ecp5 -top {top} -json {top}.json"
     else:  # synth_ecp5's own script, with classic ABC in place of its ABC9 LUT mapping
@@ -144,7 +158,7 @@ def _yosys(verilog: Path, top: str, work: Path, abc9: bool) -> None:
                  "techmap -map +/lattice/latches_map.v; abc -lut 4; clean; "
                  f"synth_ecp5 -top {top} -json {top}.json -run map_cells:")
     script = f"read_verilog {verilog.name}; {synth}; tee -q -o {top}.stat.json stat -json"
-    _run(_tool("yosys") + ["-p", script], work, work / f"{top}.yosys.log", "yosys")
+    _run(_tool("yosys") + ["-p", script], work, work / f"{top}.yosys.log", "yosys", say)
 
 
 def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
@@ -155,13 +169,13 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
     say(f"yosys synth_ecp5 {top}")
     mapper = "abc9"
     try:
-        _yosys(verilog, top, work, abc9=True)
+        _yosys(verilog, top, work, abc9=True, say=say)
     except SynthError:
         # ABC9 fails on some large netlists without a message; the classic
         # ABC mapping is the flow's fallback, and the record says so
         say(f"yosys synth_ecp5 {top}: ABC9 failed, mapping with ABC")
         mapper = "abc"
-        _yosys(verilog, top, work, abc9=False)
+        _yosys(verilog, top, work, abc9=False, say=say)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
     t = time.perf_counter()
     say(f"nextpnr-ecp5 {top} (speed grade {speed})")
@@ -169,7 +183,7 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
         DEVICE["nextpnr"], "--package", DEVICE["package"], "--speed", str(speed),
         "--json", f"{top}.json", "--freq", str(TARGET_MHZ), "--timing-allow-fail",
         "--seed", "1", "--report", f"{top}.report.json", "-q",
-    ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5")
+    ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5", say)
     seconds["nextpnr"] = round(time.perf_counter() - t, 1)
     (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))
     (work / f"{top}.json").unlink()  # the netlist: large, and not needed again
@@ -218,6 +232,9 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         run_flow(d / "probe.v", "probe", speed, d, say)
 
     def design_dir(d: Path):
+        if block in ("pipeline", "setup"):
+            say(f"the {block} holds the combinational triangle setup: yosys takes over an "
+                "hour on it (docs/synthesis.md); --block spans or rows take minutes")
         say(f"generating Verilog for the {block} block")
         component = block_component(cfg, width, height, block)
         (d / "design.v").write_text(_verilog_of(component, "design"))
