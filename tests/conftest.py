@@ -7,6 +7,13 @@ import pytest
 from arcshade.model.config import PipelineConfig
 from arcshade.model.geometry import Frame
 from arcshade.model.scenes import ScreenTriangles, default_scene
+from hypothesis import settings
+
+# property tests take their case count from the profile: "ci" in the README's
+# test command, "nightly" for the long run (--hypothesis-profile=nightly)
+settings.register_profile("ci", max_examples=1500, deadline=None, database=None)
+settings.register_profile("nightly", max_examples=30000, deadline=None, database=None)
+settings.load_profile("ci")
 
 
 def frame_of(scene: ScreenTriangles, subpixel_bits: int = 4) -> Frame:

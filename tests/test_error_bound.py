@@ -1,0 +1,216 @@
+"""Property tests of the derived error bound (:mod:`arcshade.model.error_bound`)
+on the golden model: for valid input no word wraps or saturates, every
+pixel's error is within its triangle's bound, and the recurrence stays on the
+unit sphere within the bound over the longest spans.
+
+The number of cases comes from the hypothesis profile (``conftest.py``):
+``ci`` in the README's test command, ``nightly`` for the long run
+(``python -m pytest tests/test_error_bound.py --hypothesis-profile=nightly``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from arcshade.model.budget import error_budget
+from arcshade.model.config import Form, PipelineConfig
+from arcshade.model.error_bound import (
+    arc_quantisation_bound,
+    direct_form_excess_rad,
+    error_bound,
+    recurrence_rounding_bound,
+    span_sweep,
+)
+from arcshade.model.fixed import Scaled
+from arcshade.model.golden import golden
+from arcshade.model.recurrence import FixedOps, run_arcs
+from arcshade.model.scenes import ScreenTriangles
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from .conftest import frame_of
+from .hard_cases import CONFIGS, rotated
+
+PROPERTY = settings(deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+#: configurations the bound is checked in at every screen size (the narrow
+#: one's 12-bit state is only meant for small screens: its own bound says so)
+BOUND_CONFIGS = {
+    **{k: c for k, (c, _) in CONFIGS.items() if k not in ("direct", "narrow")},
+    "lookahead-1": PipelineConfig().replace(method={"lookahead": 1}),
+    "lookahead-8-truncate": PipelineConfig().replace(
+        method={"lookahead": 8}, formats={"rounding": "truncate"}),
+    "per-scanline": PipelineConfig().replace(method={"mode": "per-scanline"}),
+}
+
+
+@st.composite
+def triangles(draw, max_count=3):
+    """A few screen triangles: log-uniform size (a fraction of a pixel to a
+    few thousand), any shape, normals within log-uniform angles (1e-7 rad to
+    45 deg) of an axis near the viewer."""
+    count = draw(st.integers(1, max_count))
+    size = draw(st.sampled_from([64, 512, 4096]))
+    verts, normals = [], []
+    for _ in range(count):
+        scale = 2.0 ** draw(st.floats(-2.0, np.log2(size)))
+        c = draw(st.tuples(st.floats(0, size), st.floats(0, size)))
+        v = [[c[0] + scale * draw(st.floats(-1, 1)), c[1] + scale * draw(st.floats(-1, 1))]
+             for _ in range(3)]
+        spread = 10.0 ** draw(st.floats(-7.0, np.log10(np.radians(45.0))))
+        axis = rotated(draw(st.floats(0, 360)), draw(st.floats(0, 0.6)))
+        n = []
+        for _ in range(3):
+            off = rotated(draw(st.floats(0, 360)), spread * draw(st.floats(0, 1)))
+            # rotate +z -> axis applied to off (Rodrigues about z x axis)
+            k = np.cross([0.0, 0.0, 1.0], axis)
+            s, cth = np.linalg.norm(k), axis[2]
+            if s > 1e-12:
+                k = k / s
+                off = off * cth + np.cross(k, off) * s + k * np.dot(k, off) * (1 - cth)
+            n.append(off / np.linalg.norm(off))
+        verts.append(v)
+        normals.append(n)
+    return ScreenTriangles(size, size, np.array(verts), np.array(normals))
+
+
+def _per_triangle_max(frame, values, row):
+    out = np.zeros(frame.triangles)
+    np.maximum.at(out, frame.raster.tri[row], values)
+    return out
+
+
+def _check_ranges(gold, cfg):
+    """No word wrapped or saturated: outputs unsaturated, every recurrence
+    state within the state word's range, coefficients below their limit."""
+    assert gold.saturated == 0
+    lim = 2 << cfg.formats.state_frac  # sfix(1, Fs) holds [-2, 2)
+    for stage in gold.interp.arcs.values():
+        used = stage.n > 0  # an edge of no rows is set up but never stepped
+        assert np.abs(stage.n0[used]).max(initial=0) < lim
+        assert np.abs(stage.d1[used]).max(initial=0) < lim
+        if isinstance(stage.coef1, Scaled):  # k <= 4 = 2**2
+            assert stage.coef1.to_float()[used].max(initial=0) <= 4.0
+    assert np.abs(gold.state).max(initial=0) < lim
+
+
+@PROPERTY
+@given(triangles(), st.sampled_from(sorted(BOUND_CONFIGS)))
+def test_error_within_the_derived_bound(scene, name):
+    cfg = BOUND_CONFIGS[name]
+    frame = frame_of(scene, cfg.formats.subpixel_bits)
+    gold = golden(frame, cfg)
+    _check_ranges(gold, cfg)
+    budget = error_budget(frame, cfg, gold)
+    bound = error_bound(frame, cfg)
+    row = gold.interp.row
+    quant = _per_triangle_max(frame, budget.errors["quantisation"], row)
+    approx = _per_triangle_max(frame, budget.errors["approximation"], row)
+    total = _per_triangle_max(frame, budget.errors["total"], row)
+    # the errors are float64 angles of unit-scale vectors: 1e-9 deg is far
+    # above their rounding (1e-16 relative, ~1e-6 deg near zero by acos) and
+    # far below any term of the bound (> 1e-4 deg)
+    assert np.all(quant <= bound.quantisation_deg + 1e-9), (quant, bound.quantisation_deg)
+    assert np.all(approx <= bound.approximation_deg + 1e-9), (approx, bound.approximation_deg)
+    assert np.all(total <= bound.total_deg + 1e-9)
+
+
+def test_the_bound_is_not_vacuous_on_the_default_scene(default_frame, cfg):
+    """Where it is tested, the bound is within a small factor of the truth."""
+    gold = golden(default_frame, cfg)
+    budget = error_budget(default_frame, cfg, gold)
+    bound = error_bound(default_frame, cfg)
+    total = _per_triangle_max(default_frame, budget.errors["total"], gold.interp.row)
+    assert np.all(total <= bound.total_deg)
+    assert total.max() / bound.total_deg.max() > 0.1
+    # a fraction of a degree: meaningful for 8-bit shading
+    assert bound.total_deg.max() < 0.25
+
+
+# --------------------------------------------------------------------------
+# the recurrence alone, over the longest spans
+
+
+def _exact_arcs(psi, n, cfg, lookahead):
+    """Arcs of ``n`` steps over ``psi`` in the state format: exact start
+    values rounded once, exact ``k`` and ``k_p`` rounded once."""
+    f = cfg.formats
+    phi = psi / n
+    axis = np.stack([np.ones_like(psi), np.zeros_like(psi), np.zeros_like(psi)], -1)
+    tang = np.stack([np.zeros_like(psi), np.ones_like(psi), np.zeros_like(psi)], -1)
+
+    def at(t):
+        return np.cos(t * phi)[:, None] * axis + np.sin(t * phi)[:, None] * tang
+
+    n0 = f.state.quantise(at(0.0))
+    d1 = f.state.quantise(at(1.0)) - n0
+    k1 = Scaled.from_float(2 * (1 - np.cos(phi)), f.coef_bits)
+    kp = Scaled.from_float(2 * (1 - np.cos(lookahead * phi)), f.coef_bits)
+    ops = FixedOps(f.state_frac, f.rounding, f.diff_guard_bits)
+    vals = run_arcs(np.array([n]), n0, d1, Form.DIFFERENCE, k1, kp, lookahead, ops)
+    return vals / float(1 << f.state_frac)
+
+
+@PROPERTY
+@given(st.floats(1e-6, np.pi / 2), st.sampled_from([1, 2, 3, 4, 17, 1000, 4096]),
+       st.sampled_from([1, 2, 4, 8]), st.sampled_from(["default", "wide"]))
+def test_recurrence_stays_on_the_unit_sphere(psi, n, lookahead, name):
+    cfg = CONFIGS[name][0]
+    f = cfg.formats
+    vals = _exact_arcs(np.array([psi]), n, cfg, lookahead)
+    t = np.arange(n)
+    length_error = np.abs(np.linalg.norm(vals, axis=1) - 1.0)
+    u = 2.0 ** -f.state_frac
+    # the state's own rounding, the start values' (N(0) and D(1) rounded once:
+    # D(1)'s error grows linearly) and k's relative rounding, which turns
+    # the circle into an ellipse of eccentricity ~ 2**-coef_bits
+    limit = (np.sqrt(3) * recurrence_rounding_bound(t, f, lookahead)
+             + np.sqrt(3) * u * (1 + t) + 2.0 ** (2 - f.coef_bits))
+    assert np.all(length_error <= limit)
+
+
+# --------------------------------------------------------------------------
+# direct against difference form over long spans
+
+
+def test_direct_form_breaks_the_bound_where_the_difference_form_holds():
+    lengths = [16, 64, 256, 1024, 2048, 4000]
+    diff = span_sweep(PipelineConfig(), lengths, psi_deg=20.0)
+    direct = span_sweep(PipelineConfig().replace(method={"form": "direct"}), lengths,
+                        psi_deg=20.0)
+    assert np.all(diff["measured_deg"] <= diff["bound_deg"])
+    # the bound is the same for both forms (it depends on the words, not the form)
+    np.testing.assert_array_equal(diff["bound_deg"], direct["bound_deg"])
+    broken = direct["measured_deg"] > direct["bound_deg"]
+    assert broken[-2:].all(), direct  # 2048 pixels and beyond
+    assert not broken[:3].any()
+    # and the direct form's extra term says by how much it may
+    excess = np.degrees(direct_form_excess_rad(np.radians(20.0), np.asarray(lengths),
+                                               PipelineConfig().formats))
+    assert np.all(direct["measured_deg"] <= direct["bound_deg"] + excess)
+
+
+def test_arc_bound_grows_with_length_and_shrinks_with_words():
+    f = PipelineConfig().formats
+    m = PipelineConfig().method
+    b = arc_quantisation_bound(0.2, np.array([1, 10, 100, 1000, 4096]), f, m)
+    assert np.all(np.diff(b) > 0)
+    wider = PipelineConfig().replace(formats={"guard_bits": 10, "diff_guard_bits": 10,
+                                              "coef_bits": 22}).formats
+    assert np.all(arc_quantisation_bound(0.2, 4096, wider, m) < b[-1])
+
+
+@pytest.mark.parametrize("name", ["default", "wide"])
+def test_hard_cases_within_the_bound(name):
+    from .hard_cases import hard_cases
+
+    cfg = CONFIGS[name][0]
+    v, n = hard_cases(4096, long_span=True)
+    frame = frame_of(ScreenTriangles(4096, 64, v, n))
+    gold = golden(frame, cfg)
+    _check_ranges(gold, cfg)
+    budget = error_budget(frame, cfg, gold)
+    bound = error_bound(frame, cfg)
+    total = _per_triangle_max(frame, budget.errors["total"], gold.interp.row)
+    assert np.all(total <= bound.total_deg)
