@@ -28,6 +28,11 @@ __all__ = ["InputError", "ScreenTriangles", "uv_sphere", "default_scene", "load_
 
 MAX_SCREEN = 1 << COORD_INT_BITS
 
+#: the widest angle between a triangle's vertex normals that the pipeline
+#: interpolates: formula (1) and slerp degrade towards antiparallel normals,
+#: and the derived error bound (``docs/error-bound.md``) holds up to here
+MAX_NORMAL_SPREAD_DEG = 90.0
+
 
 @dataclass(frozen=True)
 class ScreenTriangles:
@@ -116,7 +121,8 @@ def _number_list(path, where, value, n):
 
 
 def check_normals(normals, path, where_of):
-    """Renormalise ``(T, 3, 3)`` normals; refuse NaN, infinite or zero ones.
+    """Renormalise ``(T, 3, 3)`` normals; refuse NaN, infinite or zero ones and
+    triangles whose normals are more than :data:`MAX_NORMAL_SPREAD_DEG` apart.
 
     ``where_of(t, j)`` names the place of normal ``j`` of triangle ``t``.
     """
@@ -129,7 +135,23 @@ def check_normals(normals, path, where_of):
     if (length < 1e-9).any():
         t, j = np.argwhere(length < 1e-9)[0]
         _fail(path, where_of(t, j), "normal has zero length")
-    return normals / length[..., None]
+    normals = normals / length[..., None]
+    for t, (a, b) in _wide_pairs(normals):
+        deg = np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(normals[t, a] - normals[t, b]) / 2)))
+        _fail(path, f"{where_of(t, a)} and n[{b}]",
+              f"vertex normals {deg:.1f} deg apart; the pipeline interpolates up to "
+              f"{MAX_NORMAL_SPREAD_DEG:.0f} deg (split the triangle)")
+    return normals
+
+
+def _wide_pairs(normals):
+    """The first ``(triangle, (a, b))`` whose normals are too far apart, if any."""
+    limit = 2 * np.sin(np.radians(MAX_NORMAL_SPREAD_DEG) / 2)  # as a chord
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        wide = np.linalg.norm(normals[:, a] - normals[:, b], axis=-1) > limit
+        if wide.any():
+            return [(int(np.argmax(wide)), (a, b))]
+    return []
 
 
 def load_triangles(path: str | Path) -> ScreenTriangles:

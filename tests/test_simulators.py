@@ -52,7 +52,7 @@ FOUR_HARD_CASES = [1, 3, 4, 5]  # tiny angles, one- and two-pixel spans, one row
 @needs_icarus
 @pytest.mark.parametrize("name, cases, ready", [
     ("default", FOUR_HARD_CASES, 1.0),
-    # tiny angles, the threshold, one pixel, one row, and a random triangle
+    # tiny angles, the threshold, one-, three-pixel spans, one row
     ("narrow", [1, 2, 3, 5, 8], 0.6),
 ])
 def test_cocotb_icarus_bench_checks_every_pixel(name, cases, ready, tmp_path):
@@ -113,7 +113,8 @@ def test_verilator_comparison_can_fail():
 def test_cli_reports_the_rtl_comparison(sim, tmp_path):
     """``arcshade run --sim S --triangles FILE`` on hard cases plus random
     triangles: bit exact, with RTL-measured cycles in the report."""
-    # Icarus: four hard cases and two random triangles; Verilator: all of them
+    # Icarus: six hard cases (three-pixel spans, wholly off screen too);
+    # Verilator: all of them and random triangles
     name, cases = ("narrow", FOUR_HARD_CASES + [8, 9]) if sim == "icarus" else ("default", None)
     cfg, scene, verts, frame, gold, cyc = prepared(name, seed=8, count=5, cases=cases)
     (tmp_path / "cfg.toml").write_text(toml_of(cfg))
