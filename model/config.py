@@ -15,7 +15,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import InputError, read_input
+from .errors import InputError, read_input, shown, shown_key
 from .fixed import FixedFormat, Rounding, WidthError, check_width
 
 __all__ = ["ConfigError", "Mode", "SetupFormula", "Form", "StartStep", "PipelineConfig"]
@@ -64,7 +64,7 @@ def _enum(kind, value, where):
         return kind(value)
     except ValueError:
         choices = ", ".join(repr(m.value) for m in kind)
-        raise ConfigError(f"{where}: {value!r} is not one of {choices}") from None
+        raise ConfigError(f"{where}: {shown(value)} is not one of {choices}") from None
 
 
 class _Coerced:
@@ -265,7 +265,7 @@ class PipelineConfig:
         for name, value in data.items():
             if name not in kinds:
                 raise ConfigError(
-                    f"{where}: unknown section [{name}] (expected one of {', '.join(kinds)})"
+                    f"{where}: unknown section [{shown_key(name)}] (expected one of {', '.join(kinds)})"
                 )
             if not isinstance(value, dict):
                 raise ConfigError(f"{where}: [{name}] must be a table")
@@ -294,7 +294,7 @@ def _section(kind, table: dict, where: str):
     for key, v in table.items():
         if key not in known:
             raise ConfigError(
-                f"{where}.{key}: unknown key (expected one of {', '.join(known)})"
+                f"{where}.{shown_key(key)}: unknown key (expected one of {', '.join(known)})"
             )
         default = known[key].default
         if isinstance(default, enum.Enum):

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import COORD_INT_BITS
-from .errors import InputError, read_input
+from .errors import InputError, read_input, shown, shown_key
 
 __all__ = ["InputError", "ScreenTriangles", "uv_sphere", "default_scene", "load_triangles"]
 
@@ -113,7 +113,7 @@ def _number_list(path, where, value, n):
     out = []
     for i, x in enumerate(value):
         if isinstance(x, bool) or not isinstance(x, (int, float)):
-            _fail(path, f"{where}[{i}]", f"expected a number, got {json.dumps(x)}")
+            _fail(path, f"{where}[{i}]", f"expected a number, got {shown(x)}")
         if not math.isfinite(x):
             _fail(path, f"{where}[{i}]", f"{x} is not finite")
         out.append(float(x))
@@ -131,11 +131,14 @@ def check_normals(normals, path, where_of):
     if bad.any():
         t, j = np.argwhere(bad)[0]
         _fail(path, where_of(t, j), "normal is not finite")
-    length = np.linalg.norm(normals, axis=-1)
+    # the length without overflow (components up to 1e308) or underflow
+    big = np.abs(normals).max(axis=-1)
+    unit = normals / np.where(big > 0, big, 1.0)[..., None]
+    length = big * np.linalg.norm(unit, axis=-1)
     if (length < 1e-9).any():
         t, j = np.argwhere(length < 1e-9)[0]
         _fail(path, where_of(t, j), "normal has zero length")
-    normals = normals / length[..., None]
+    normals = unit / np.linalg.norm(unit, axis=-1)[..., None]
     for t, (a, b) in _wide_pairs(normals):
         deg = np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(normals[t, a] - normals[t, b]) / 2)))
         _fail(path, f"{where_of(t, a)} and n[{b}]",
@@ -168,14 +171,14 @@ def load_triangles(path: str | Path) -> ScreenTriangles:
         _fail(path, "top level", "expected an object with width, height and triangles")
     for key in data:
         if key not in ("width", "height", "triangles"):
-            _fail(path, key, "unknown key (expected width, height, triangles)")
+            _fail(path, shown_key(key), "unknown key (expected width, height, triangles)")
     dims = []
     for key in ("width", "height"):
         if key not in data:
             _fail(path, key, "missing")
         v = data[key]
         if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SCREEN:
-            _fail(path, key, f"expected an integer in [1, {MAX_SCREEN}], got {json.dumps(v)}")
+            _fail(path, key, f"expected an integer in [1, {MAX_SCREEN}], got {shown(v)}")
         dims.append(v)
     tris = data.get("triangles")
     if tris is None:
@@ -189,7 +192,7 @@ def load_triangles(path: str | Path) -> ScreenTriangles:
             _fail(path, where, "expected an object with keys v and n")
         for key in tri:
             if key not in ("v", "n"):
-                _fail(path, f"{where}.{key}", "unknown key (expected v, n)")
+                _fail(path, f"{where}.{shown_key(key)}", "unknown key (expected v, n)")
         for key in ("v", "n"):
             if key not in tri:
                 _fail(path, f"{where}.{key}", "missing")

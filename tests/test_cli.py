@@ -136,7 +136,7 @@ BAD_CONFIGS = [
     ("[formats]\nnormal_frac = 'x'\n", "formats.normal_frac: expected an integer"),
     ("[formats]\nnormal_frac = 2\n", "formats.normal_frac = 2 is outside"),
     ("[formats]\nnormal_frac = 24\nguard_bits = 10\n", "state_frac"),
-    ("[method]\nmode = 'per-pixel'\n", "method.mode: 'per-pixel' is not one of"),
+    ("[method]\nmode = 'per-pixel'\n", 'method.mode: "per-pixel" is not one of'),
     ("[method]\nsetup = 'exact'\n", "float64 reference"),
     ("[pipeline]\n", "unknown section [pipeline]"),
     ("[timing]\nrow_fifo = 0\n", "timing.row_fifo = 0"),

@@ -1,0 +1,205 @@
+"""Fuzzing the input readers: whatever the bytes, a reader returns a valid
+value or raises :class:`~arcshade.model.errors.InputError` with one line that
+names the file; ``arcshade run`` then exits with status 2 and writes nothing.
+
+Three kinds of input per reader: arbitrary bytes, arbitrary documents of the
+right syntax (JSON values, TOML tables), and valid files with one field
+mutated (the hard part: deep in the structure, the right syntax, a wrong
+value). The case count comes from the hypothesis profile (``conftest.py``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+from arcshade.model.config import PipelineConfig
+from arcshade.model.errors import InputError
+from arcshade.model.hard_cases import REFUSED
+from arcshade.model.scenes import ScreenTriangles, load_triangles
+from arcshade.sim.cli import main
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from .hard_cases import toml_of
+
+FUZZ = settings(deadline=None, database=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                       HealthCheck.too_slow])
+
+SCALARS = st.one_of(
+    st.none(), st.booleans(), st.integers(-(2**70), 2**70),
+    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
+)
+JSON = st.recursive(SCALARS, lambda c: st.one_of(
+    st.lists(c, max_size=4), st.dictionaries(st.text(max_size=6), c, max_size=4)), max_leaves=20)
+
+GOOD_TRIANGLES = {"width": 16, "height": 16, "triangles": [
+    {"v": [[1.0, 1.0], [12.5, 3.0], [4.0, 11.0]],
+     "n": [[0.0, 0.0, 1.0], [0.2, 0.0, 0.98], [0.0, 0.2, 0.98]]},
+    {"v": [[3.0, 9.0], [14.0, 10.0], [6.0, 15.0]],
+     "n": [[0.1, 0.0, 0.99], [0.0, 0.1, 0.99], [0.0, 0.0, 1.0]]},
+]}
+
+
+def _check_reader(read, path: Path):
+    """``read(path)`` returns or raises one clear line naming the file."""
+    try:
+        return read(path)
+    except InputError as e:
+        msg = str(e)
+        assert msg.startswith(str(path)), msg
+        assert "\n" not in msg and len(msg) < 400, msg
+        return None
+
+
+def _paths(doc):
+    """Every ``(container, key)`` place in a JSON document."""
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield doc, k
+            yield from _paths(v)
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            yield doc, i
+            yield from _paths(v)
+
+
+@st.composite
+def mutated(draw, good):
+    """``good`` with one place replaced by any JSON value, or deleted."""
+    doc = json.loads(json.dumps(good))
+    places = list(_paths(doc))
+    box, key = places[draw(st.integers(0, len(places) - 1))]
+    if draw(st.booleans()) or isinstance(box, list):
+        box[key] = draw(JSON)
+    else:
+        del box[key]
+    return doc
+
+
+def _valid_triangles(scene: ScreenTriangles):
+    assert 1 <= scene.width <= 4096 and 1 <= scene.height <= 4096
+    assert np.isfinite(scene.verts).all() and np.isfinite(scene.normals).all()
+    np.testing.assert_allclose(np.linalg.norm(scene.normals, axis=-1), 1.0, atol=1e-12)
+
+
+@FUZZ
+@given(st.one_of(st.binary(max_size=200).map(lambda b: ("bytes", b)),
+                 JSON.map(lambda d: ("json", d)),
+                 mutated(GOOD_TRIANGLES).map(lambda d: ("json", d))))
+def test_triangle_reader_never_crashes(tmp_path, case):
+    kind, value = case
+    path = tmp_path / "fuzz.json"
+    if kind == "bytes":
+        path.write_bytes(value)
+    else:
+        path.write_text(json.dumps(value), encoding="utf-8")  # NaN, Infinity included
+    scene = _check_reader(load_triangles, path)
+    if scene is not None:
+        _valid_triangles(scene)
+
+
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v == math.inf else
+                                           "-inf" if v == -math.inf else repr(v))
+    if isinstance(v, int):
+        return str(v)
+    return json.dumps(v)  # strings and lists of scalars
+
+
+TOML_SCALAR = st.one_of(st.booleans(), st.integers(-(2**63), 2**63 - 1),
+                        st.floats(allow_nan=True), st.text(max_size=12))
+
+
+@st.composite
+def config_texts(draw):
+    """A configuration file: the defaults' sections and keys, some replaced,
+    dropped or added, with values of any TOML type."""
+    good = PipelineConfig().to_dict()
+    sections = list(good) + [draw(st.text("abcxyz_", min_size=1, max_size=6))]
+    lines = []
+    for name in sections:
+        if draw(st.integers(0, 4)) == 0:
+            continue
+        lines.append(f"[{name}]")
+        for key, v in good.get(name, {"k": 1}).items():
+            choice = draw(st.integers(0, 5))
+            if choice == 0:
+                continue
+            value = draw(st.one_of(TOML_SCALAR, st.lists(TOML_SCALAR, max_size=3))) \
+                if choice == 1 else v
+            if isinstance(value, list):
+                text = "[" + ", ".join(_toml_value(x) for x in value) + "]"
+            else:
+                text = _toml_value(value)
+            lines.append(f"{key} = {text}")
+    return "\n".join(lines) + "\n"
+
+
+@FUZZ
+@given(st.one_of(st.binary(max_size=200).map(lambda b: ("bytes", b)),
+                 config_texts().map(lambda t: ("text", t))))
+def test_config_reader_never_crashes(tmp_path, case):
+    kind, value = case
+    path = tmp_path / "fuzz.toml"
+    if kind == "bytes":
+        path.write_bytes(value)
+    else:
+        path.write_text(value, encoding="utf-8")
+    cfg = _check_reader(PipelineConfig.load, path)
+    if cfg is not None:  # a valid configuration survives its own round trip
+        back = tmp_path / "back.toml"
+        back.write_text(toml_of(cfg))
+        assert PipelineConfig.load(back) == cfg
+        assert tomllib.loads(toml_of(cfg))
+
+
+def _run(*argv) -> tuple[int, str]:
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(list(argv))
+    return code, err.getvalue()
+
+
+@settings(FUZZ, max_examples=40)
+@given(mutated(GOOD_TRIANGLES))
+def test_a_rejected_run_exits_2_with_one_line_and_no_outputs(tmp_path, doc):
+    path = tmp_path / "fuzz.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    out = tmp_path / "out"
+    try:
+        load_triangles(path)
+        valid = True
+    except InputError:
+        valid = False
+    code, err = _run("run", "--triangles", str(path), "--out", str(out), "-q")
+    if valid:
+        assert code == 0 and (out / "report.json").exists()
+        for f in out.iterdir():
+            f.unlink()
+        out.rmdir()
+    else:
+        assert code == 2
+        assert len(err.strip().splitlines()) == 1 and str(path) in err
+        assert not out.exists()
+    # nothing is left behind beside the output folder either (staging)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fuzz.json"]
+
+
+def test_the_catalogue_refusals(tmp_path):
+    for what, text, message in REFUSED:
+        path = tmp_path / "bad.json"
+        path.write_text(text)
+        code, err = _run("run", "--triangles", str(path), "--out", str(tmp_path / "o"), "-q")
+        assert code == 2 and message in err and str(path) in err, (what, err)
+        assert len(err.strip().splitlines()) == 1
+        assert not (tmp_path / "o").exists()
