@@ -265,7 +265,8 @@ class PipelineConfig:
         for name, value in data.items():
             if name not in kinds:
                 raise ConfigError(
-                    f"{where}: unknown section [{shown_key(name)}] (expected one of {', '.join(kinds)})"
+                    f"{where}: unknown section [{shown_key(name)}] "
+                    f"(expected one of {', '.join(kinds)})"
                 )
             if not isinstance(value, dict):
                 raise ConfigError(f"{where}: [{name}] must be a table")

@@ -194,3 +194,43 @@ def test_run_with_the_rtl_in_pysim(tmp_path):
     assert rep["sim"]["name"] == "pysim" and rep["sim"]["cycle_exact"] is True
     assert rep["bit_exact"] is True and rep["mismatches"]["count"] == 0
     assert rep["cycles"]["total"] == rep["cycles"]["model"]
+
+
+def _report_without_run_fields(path):
+    """report.json without what differs by design between runs (timings) and
+    between simulators (which one ran, and its comparison with the model)."""
+    rep = json.loads(path.read_text())
+    for k in ("timing_s", "sim", "bit_exact", "mismatches"):
+        rep.pop(k, None)
+    return rep
+
+
+def test_outputs_are_byte_identical_across_runs_and_simulators(tmp_path):
+    """The same inputs give byte-identical pixels.npz, and report.json equal
+    apart from timing and simulator fields, from the golden model twice and
+    from the Amaranth simulator and Verilator (Icarus, at one cycle a second
+    in this configuration, is checked bit exact in test_simulators)."""
+    import shutil
+
+    from arcshade.model.hard_cases import catalogue, catalogue_scene
+
+    # small hard cases on the screen test_simulators uses (one Verilator build)
+    scene = catalogue_scene(64, 28, cases=[catalogue()[i] for i in (0, 3, 4, 8)])
+    f = tmp_path / "tris.json"
+    f.write_text(json.dumps({"width": scene.width, "height": scene.height, "triangles": [
+        {"v": v.tolist(), "n": n.tolist()} for v, n in zip(scene.verts, scene.normals)]}))
+    sims = ["golden", "golden", "pysim"] + (["verilator"] if shutil.which("verilator") else [])
+    outs = []
+    for i, sim in enumerate(sims):
+        out = tmp_path / f"o{i}"
+        assert main(["run", "--triangles", str(f), "--sim", sim, "--out", str(out), "-q"]) == 0
+        outs.append(out)
+    first = outs[0]
+    for out in outs[1:]:
+        assert (out / "pixels.npz").read_bytes() == (first / "pixels.npz").read_bytes()
+        assert _report_without_run_fields(out / "report.json") == _report_without_run_fields(
+            first / "report.json")
+        for png in ("shaded.png", "reference.png"):
+            assert (out / png).read_bytes() == (first / png).read_bytes()
+    for out in outs[2:]:
+        assert json.loads((out / "report.json").read_text())["bit_exact"] is True
