@@ -295,6 +295,27 @@ def triangle_psi(normals) -> np.ndarray:
         axis=-1, initial=0.0)
 
 
+def _shortest_span(frame: Frame, method: Method) -> np.ndarray:
+    """``(T,)`` pixels of the arc a span steps along: per triangle the longest
+    scanline (its step serves every row), per scanline the shortest visible
+    row's edge-to-edge length."""
+    t = frame.triangles
+    v = frame.verts.astype(np.float64)
+    if method.mode is Mode.PER_TRIANGLE:
+        dy01, dy02 = v[:, 1, 1] - v[:, 0, 1], v[:, 2, 1] - v[:, 0, 1]
+        cross = np.abs((v[:, 1, 0] - v[:, 0, 0]) * dy02 - dy01 * (v[:, 2, 0] - v[:, 0, 0]))
+        return np.where(dy02 > 0, cross / np.where(dy02 > 0, dy02, 1.0), 0.0) / frame.one
+    r = frame.raster
+    dy = frame.edge_dy.astype(np.float64) * frame.one
+    d_l = frame.g_left / np.maximum(dy[r.tri, frame.left], 1.0)
+    d_r = -frame.g_right / np.maximum(dy[r.tri, frame.right], 1.0)
+    length = (r.hi - 1 - r.lo) + d_l + d_r
+    out = np.full(t, np.inf)
+    live = frame.steps > 0
+    np.minimum.at(out, r.tri[live], length[live])
+    return out
+
+
 def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
     """The derived bound for every triangle of ``frame`` under ``cfg``.
 
@@ -319,7 +340,13 @@ def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
         # relative error of the increment, at most a whole arc's worth
         q_span = q_span + 2.0 * (2.0 * q_in + 3.0 * _SQRT3 * r * 2.0 ** -f.state_frac
                                  + psi * 4.0 * 2.0 ** (1 - f.coef_bits))
-    quant = q_span + ENDPOINT_GAIN * q_edge + q_in  # q_in: the output rounding
+    # the span's start offset is an offset_frac word (the row unit's
+    # reciprocal multiply, floor): an error of 2**-P pixels moves every pixel
+    # of the span by that times the normals' angle per pixel, which a sliver
+    # makes large (the whole arc at most)
+    gradient = psi / np.maximum(_shortest_span(frame, m), 1e-300)
+    q_offset = np.minimum(2.0 * 2.0 ** -f.offset_frac * gradient, psi)
+    quant = q_span + q_offset + ENDPOINT_GAIN * q_edge + q_in  # q_in: the output rounding
     # the largest step angles: an edge's angle over its rows; a span's in
     # per-triangle mode the polygon's (the longest scanline over its length),
     # per scanline at most psi (a sliver's row may hold all of it)
