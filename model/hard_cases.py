@@ -75,7 +75,7 @@ def catalogue(width: int = 64, long_spans: bool = False) -> list[HardCase]:
         HardCase("one-pixel spans", "spans narrower than one step: 1 / m > 1",
                  "the step is clamped to the whole arc and the offset rescaled "
                  "(short_offset), so k never exceeds the arc's own",
-                 [[31.5, 0.25], [32.4, 0.3], [31.9, 5.8]],
+                 [[32.1, 0.25], [33.0, 0.3], [32.6, 5.8]],
                  [rotated(0, 0.1), _Z, rotated(90, 0.2)]),
         HardCase("two-pixel spans", "the prologue (2 p values) is the whole span",
                  "the span unit emits N(0), N(1) from the start chain only",
@@ -83,7 +83,7 @@ def catalogue(width: int = 64, long_spans: bool = False) -> list[HardCase]:
                  [_Z, rotated(45, 0.3), rotated(135, 0.3)]),
         HardCase("one row", "a sliver: one row, edges of zero or one row",
                  "edges of no rows are set up but never stepped",
-                 [[38.2, 2.6], [47.9, 2.9], [40.0, 3.4]],
+                 [[38.2, 2.7], [47.9, 3.3], [40.0, 3.7]],
                  [_Z, rotated(0, 0.2), rotated(90, 0.2)]),
         HardCase("crossing the left edge", "the first covered pixel is off screen",
                  "the span starts at the first covered pixel (x < 0) and steps to the "

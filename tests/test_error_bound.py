@@ -214,3 +214,21 @@ def test_hard_cases_within_the_bound(name):
     bound = error_bound(frame, cfg)
     total = _per_triangle_max(frame, budget.errors["total"], gold.interp.row)
     assert np.all(total <= bound.total_deg)
+
+
+def test_every_small_hard_case_has_the_pixels_it_is_named_for():
+    from arcshade.model.hard_cases import catalogue, catalogue_scene
+
+    names = [h.name for h in catalogue()]
+    frame = frame_of(catalogue_scene(64, 28))
+    r = frame.raster
+    pixels = np.bincount(r.tri, weights=np.maximum(r.x1 - r.x0, 0), minlength=len(names))
+    longest = np.zeros(len(names))
+    np.maximum.at(longest, r.tri, np.maximum(r.x1 - r.x0, 0))
+    by = dict(zip(names, zip(pixels, longest)))
+    assert by["one-pixel spans"][1] == 1 and by["one-pixel spans"][0] >= 3
+    assert by["two-pixel spans"][1] == 2
+    assert by["three-pixel spans"][1] == 3
+    assert np.count_nonzero(r.tri[r.x1 > r.x0] == names.index("one row")) == 1
+    assert by["wholly off screen"][0] == 0
+    assert all(by[n][0] > 0 for n in names if n != "wholly off screen")
