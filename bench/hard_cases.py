@@ -49,7 +49,7 @@ def table() -> None:
             worst[k] = w
         pixels = np.bincount(tri, minlength=frame.triangles)
         print(f"\n{name}: saturated outputs {gold.saturated}")
-        print(f"| case | pixels | longest span | total deg | bound | quantisation deg | bound |")
+        print("| case | pixels | longest span | total deg | bound | quantisation deg | bound |")
         print("|---|---|---|---|---|---|---|")
         for i, h in enumerate(cases):
             print(f"| {h.name} | {pixels[i]} | {bound.longest_span[i]:.0f} | "

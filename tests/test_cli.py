@@ -218,7 +218,8 @@ def test_outputs_are_byte_identical_across_runs_and_simulators(tmp_path):
     scene = catalogue_scene(64, 28, cases=[catalogue()[i] for i in (0, 3, 4, 8)])
     f = tmp_path / "tris.json"
     f.write_text(json.dumps({"width": scene.width, "height": scene.height, "triangles": [
-        {"v": v.tolist(), "n": n.tolist()} for v, n in zip(scene.verts, scene.normals)]}))
+        {"v": v.tolist(), "n": n.tolist()}
+        for v, n in zip(scene.verts, scene.normals, strict=True)]}))
     sims = ["golden", "golden", "pysim"] + (["verilator"] if shutil.which("verilator") else [])
     outs = []
     for i, sim in enumerate(sims):

@@ -225,7 +225,7 @@ def test_every_small_hard_case_has_the_pixels_it_is_named_for():
     pixels = np.bincount(r.tri, weights=np.maximum(r.x1 - r.x0, 0), minlength=len(names))
     longest = np.zeros(len(names))
     np.maximum.at(longest, r.tri, np.maximum(r.x1 - r.x0, 0))
-    by = dict(zip(names, zip(pixels, longest)))
+    by = dict(zip(names, zip(pixels, longest, strict=True), strict=True))
     assert by["one-pixel spans"][1] == 1 and by["one-pixel spans"][0] >= 3
     assert by["two-pixel spans"][1] == 2
     assert by["three-pixel spans"][1] == 3
