@@ -52,8 +52,8 @@ FOUR_HARD_CASES = [1, 3, 4, 5]  # tiny angles, one- and two-pixel spans, one row
 @needs_icarus
 @pytest.mark.parametrize("name, cases, ready", [
     ("default", FOUR_HARD_CASES, 1.0),
-    # tiny angles, the threshold, one-, three-pixel spans, one row
-    ("narrow", [1, 2, 3, 5, 8], 0.6),
+    # the whole small hard-case catalogue (arcshade.model.hard_cases)
+    ("narrow", list(range(11)), 0.6),
 ])
 def test_cocotb_icarus_bench_checks_every_pixel(name, cases, ready, tmp_path):
     """The cocotb bench itself compares the pixels and, with the output
