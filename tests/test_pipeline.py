@@ -72,7 +72,7 @@ def test_setup_flags_the_triangles_the_model_flags():
     rng = np.random.default_rng(2)
     wide = random_cone_normals(rng, 8, 30.0)  # some beyond the 0.77 threshold
     scene = ScreenTriangles(scene.width, scene.height, scene.verts,
-                            np.concatenate([scene.normals[:8], wide]))
+                            np.concatenate([scene.normals[:-8], wide]))
     verts = scene.quantised_verts(4)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, 4)
     want = golden(frame, cfg).interp.subdivide
