@@ -21,7 +21,7 @@ from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.recurrence import FixedOps, run_arcs
 from arcshade.model.scalar import difference_arcs
-from arcshade.model.scenes import default_scene
+from arcshade.model.scene_file import default_scene
 from arcshade.sim.run import Progress, simulate, write_run
 
 

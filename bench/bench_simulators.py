@@ -22,7 +22,8 @@ from arcshade.model.config import PipelineConfig
 from arcshade.model.cycles import cycle_model
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
-from arcshade.model.scenes import ScreenTriangles, default_scene
+from arcshade.model.scene_file import default_scene
+from arcshade.model.scenes import ScreenTriangles
 from arcshade.sim.cosim import run_rtl
 
 

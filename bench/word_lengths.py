@@ -25,7 +25,8 @@ from arcshade.model.config import ConfigError, PipelineConfig  # noqa: E402
 from arcshade.model.geometry import Frame  # noqa: E402
 from arcshade.model.golden import golden  # noqa: E402
 from arcshade.model.reference import angle_deg  # noqa: E402
-from arcshade.model.scenes import ScreenTriangles, default_scene  # noqa: E402
+from arcshade.model.scene_file import default_scene  # noqa: E402
+from arcshade.model.scenes import ScreenTriangles  # noqa: E402
 
 SWEEPS = {
     "normal_frac": range(8, 21),

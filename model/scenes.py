@@ -1,5 +1,6 @@
-"""Screen-space triangle streams: the built-in default scene and the
-``--triangles FILE.json`` stimulus format.
+"""Screen-space triangle streams and the ``--triangles FILE.json`` stimulus
+format (scene files, which the front end turns into such streams, are in
+:mod:`arcshade.model.scene_file`).
 
 The JSON stimulus (documented in ``docs/formats.md``)::
 
@@ -24,7 +25,7 @@ import numpy as np
 from .config import COORD_INT_BITS
 from .errors import InputError, read_input, shown, shown_key
 
-__all__ = ["InputError", "ScreenTriangles", "uv_sphere", "default_scene", "load_triangles"]
+__all__ = ["InputError", "ScreenTriangles", "check_normals", "load_triangles"]
 
 MAX_SCREEN = 1 << COORD_INT_BITS
 
@@ -40,7 +41,12 @@ class ScreenTriangles:
 
     verts : (T, 3, 2) float64 pixel coordinates
     normals : (T, 3, 3) float64 unit vertex normals
-    light : (3,) float64 unit direction towards the light (for previews)
+    lights : (L, 3) float64 unit directions towards the lights (world space,
+        as the normals), with ``intensities`` (L,) float64
+    material : a :class:`~arcshade.model.scene_file.Material`, or ``None`` for
+        the preview's ambient 0.1 and diffuse 0.9
+    depth : (T, 3) float64 vertex depths (larger is farther), or ``None``
+        when the stream has no depth (then later triangles cover earlier ones)
     """
 
     width: int
@@ -48,57 +54,14 @@ class ScreenTriangles:
     verts: np.ndarray
     normals: np.ndarray
     name: str = "triangles"
-    light: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    lights: np.ndarray = field(default_factory=lambda: np.array([[0.0, 0.0, 1.0]]))
+    intensities: np.ndarray = field(default_factory=lambda: np.ones(1))
+    material: object = None
+    depth: np.ndarray | None = None
 
     def quantised_verts(self, subpixel_bits: int) -> np.ndarray:
         """(T, 3, 2) int64 vertex coordinates on the subpixel grid (half up)."""
         return np.floor(self.verts * (1 << subpixel_bits) + 0.5).astype(np.int64)
-
-
-def uv_sphere(stacks: int, slices: int):
-    """Unit sphere: ``(V, 3)`` positions (also its normals) and ``(F, 3)``
-    faces wound counter-clockwise seen from outside."""
-    th = np.linspace(0.0, np.pi, stacks + 1)
-    ph = np.linspace(0.0, 2 * np.pi, slices + 1)[:-1]
-    tt, pp = np.meshgrid(th, ph, indexing="ij")
-    pos = np.stack([np.sin(tt) * np.cos(pp), np.cos(tt), np.sin(tt) * np.sin(pp)], -1)
-    pos = pos.reshape(-1, 3)
-    i = np.arange(stacks)[:, None]
-    j = np.arange(slices)[None, :]
-    a = i * slices + j
-    b = i * slices + (j + 1) % slices
-    c = (i + 1) * slices + j
-    d = (i + 1) * slices + (j + 1) % slices
-    faces = np.concatenate(
-        [np.stack([a, b, c], -1).reshape(-1, 3), np.stack([b, d, c], -1).reshape(-1, 3)]
-    )
-    # drop the zero-area triangles at the poles
-    p = pos[faces]
-    area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    return pos, faces[area > 1e-12]
-
-
-def project_orthographic(pos, faces, width, height, radius_px, light, name):
-    """Orthographic view down ``-z``: visible (front-facing) triangles only."""
-    cx, cy = width / 2.0, height / 2.0
-    sx = cx + radius_px * pos[:, 0]
-    sy = cy - radius_px * pos[:, 1]
-    verts = np.stack([sx, sy], -1)[faces]
-    normals = pos[faces]
-    # front faces: the face normal points towards the viewer (+z)
-    p = pos[faces]
-    fz = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2]
-    front = fz > 0
-    return ScreenTriangles(width, height, verts[front], normals[front], name, light)
-
-
-def default_scene(size: int = 256) -> ScreenTriangles:
-    """The built-in scene: a tessellated unit sphere (24 stacks, 48 slices),
-    ``size x size`` pixels, lit from the upper left."""
-    pos, faces = uv_sphere(24, 48)
-    light = np.array([-0.4, 0.5, 0.77])
-    light = light / np.linalg.norm(light)
-    return project_orthographic(pos, faces, size, size, 0.45 * size, light, f"sphere{size}")
 
 
 # ---------------------------------------------------------------------------

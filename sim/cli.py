@@ -14,7 +14,7 @@ from pathlib import Path
 
 from arcshade.model.config import PipelineConfig
 from arcshade.model.errors import InputError
-from arcshade.model.scenes import default_scene, load_triangles
+from arcshade.model.scenes import load_triangles
 
 from arcshade import __version__
 
@@ -30,7 +30,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"arcshade {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    run = sub.add_parser("run", help="run a triangle stream through the pipeline")
+    run = sub.add_parser("run", help="run a scene or a triangle stream through the pipeline")
+    run.add_argument("scene", nargs="?", metavar="SCENE.toml", type=Path,
+                     help="a scene file (docs/scenes.md; default: the built-in sphere scene)")
     run.add_argument("--triangles", metavar="FILE.json", type=Path,
                      help="screen-space triangles (default: the built-in sphere scene)")
     run.add_argument("--config", metavar="FILE.toml", type=Path,
@@ -73,17 +75,29 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
+    from arcshade.model.scene_file import default_scene, load_scene, screen_triangles
+
     from .run import Progress, simulate, summary_lines, write_run
 
-    cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
-    if args.triangles:
+    cfg = PipelineConfig.load(args.config) if args.config else None
+    front_end = None
+    if args.scene and args.triangles:
+        raise InputError(f"{args.scene}: give a scene file or --triangles, not both")
+    if args.scene:
+        sc = load_scene(args.scene)
+        scene, front_end = screen_triangles(sc)
+        if cfg is None:
+            cfg = sc.config
+    elif args.triangles:
         scene = load_triangles(args.triangles)
     else:
         if not 8 <= args.size <= 4096:
             raise InputError(f"--size: {args.size} is outside [8, 4096]")
         scene = default_scene(args.size)
+    cfg = cfg if cfg is not None else PipelineConfig()
     progress = Progress(args.quiet)
     res = simulate(scene, cfg, progress)
+    res.front_end = front_end
     if args.sim != "golden":
         from .cosim import run_rtl
 

@@ -20,7 +20,9 @@ from arcshade.model.config import PipelineConfig
 from arcshade.model.cycles import CycleReport, cycle_model
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import GoldenResult, golden
+from arcshade.model.scene_file import Material
 from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.visibility import visible
 
 from arcshade import __version__
 
@@ -28,8 +30,6 @@ from .outputs import staged_output, write_heatmap, write_image, write_json, writ
 
 __all__ = ["Progress", "RunResult", "simulate", "write_run"]
 
-#: preview shading: ambient plus Lambert diffuse
-AMBIENT, DIFFUSE = 0.1, 0.9
 
 
 class Progress:
@@ -59,6 +59,13 @@ class RunResult:
     sim: dict = field(default_factory=lambda: {"name": "golden"})
     times: dict = field(default_factory=dict)
     rtl: object = None  # a CosimResult, when an RTL simulator ran
+    front_end: dict | None = None  # triangle counts, for a scene file
+
+    @property
+    def visible(self) -> np.ndarray:
+        """(P,) bool: the pixels the depth test keeps."""
+        i = self.gold.interp
+        return visible(self.frame, self.scene.depth, i.row, i.x)
 
     def report(self) -> dict:
         f = self.frame
@@ -67,8 +74,10 @@ class RunResult:
             "arcshade": __version__,
             "scene": {"name": self.scene.name, "width": self.scene.width,
                       "height": self.scene.height},
+            **({"front_end": self.front_end} if self.front_end is not None else {}),
             "triangles": f.triangles,
             "pixels": int(self.gold.raw.shape[0]),
+            "pixels_visible": int(np.count_nonzero(self.visible)),
             "rows": int(f.raster.tri.size),
             "subdivision_flagged": int(np.count_nonzero(self.gold.interp.subdivide)),
             "saturated_outputs": self.gold.saturated,
@@ -98,14 +107,27 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress) ->
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times)
 
 
-def _shade(normals, light):
-    i = AMBIENT + DIFFUSE * np.maximum(normals @ light, 0.0)
+def _shade(normals, scene: ScreenTriangles):
+    """Float preview shading of ``(P, 3)`` normals: ambient, Lambert diffuse and
+    Blinn specular per light (the viewer along +z), 8-bit ``(P,)``; a scene
+    without lights shows its normals as colours, ``(P, 3)``."""
+    mat = scene.material if scene.material is not None else Material()
+    n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    if len(scene.lights) == 0:
+        return np.clip(np.floor(127.5 * (n + 1.0) + 0.5), 0, 255)
+    i = np.full(len(n), mat.ambient)
+    for light, strength in zip(scene.lights, scene.intensities, strict=True):
+        i += strength * mat.diffuse * np.maximum(n @ light, 0.0)
+        if mat.specular > 0:
+            h = light + np.array([0.0, 0.0, 1.0])
+            h = h / np.linalg.norm(h)
+            i += strength * mat.specular * np.maximum(n @ h, 0.0) ** mat.shininess
     return np.clip(np.floor(255.0 * i + 0.5), 0, 255)
 
 
 def _image(frame: Frame, row, x, values, fill=0.0):
     r = frame.raster
-    img = np.full((r.height, r.width), fill, dtype=np.float64)
+    img = np.full((r.height, r.width, *np.shape(values)[1:]), fill, dtype=np.float64)
     img[r.y[row], x] = values
     return img
 
@@ -114,13 +136,15 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
     """Write every output of a run into ``out_dir`` at once; return the report."""
     f, b = res.frame, res.budget
     row, x = res.gold.interp.row, res.gold.interp.x
-    light = res.scene.light
+    vis = res.visible
+    vr, vx = row[vis], x[vis]
     with staged_output(out_dir) as stage:
-        write_image(stage / "shaded.png", _image(f, row, x, _shade(b.fixed, light)))
-        write_image(stage / "reference.png", _image(f, row, x, _shade(b.reference, light)))
+        write_image(stage / "shaded.png", _image(f, vr, vx, _shade(b.fixed[vis], res.scene)))
+        write_image(stage / "reference.png",
+                    _image(f, vr, vx, _shade(b.reference[vis], res.scene)))
         write_heatmap(
             stage / "error.png",
-            _image(f, row, x, b.errors["total"], fill=np.nan),
+            _image(f, vr, vx, b.errors["total"][vis], fill=np.nan),
             f"total normal error, {res.scene.name} ({res.sim['name']})",
             "degrees (fixed point vs ideal equal-angle)",
         )
@@ -134,6 +158,7 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
             algorithm=b.algorithm,
             reference=b.reference,
             cycle=res.cycles.pixel_cycle,
+            visible=vis,
         )
         progress.done("images")
         report = res.report()

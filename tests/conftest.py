@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from arcshade.model.config import PipelineConfig
 from arcshade.model.geometry import Frame
-from arcshade.model.scenes import ScreenTriangles, default_scene
+from arcshade.model.scene_file import default_scene
+from arcshade.model.scenes import ScreenTriangles
 from hypothesis import settings
 
 # property tests take their case count from the profile: "ci" in the README's

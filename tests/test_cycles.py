@@ -9,7 +9,7 @@ import numpy as np
 from arcshade.model.config import PipelineConfig, Timing
 from arcshade.model.cycles import cycle_model
 from arcshade.model.geometry import Frame
-from arcshade.model.scenes import default_scene
+from arcshade.model.scene_file import default_scene
 
 from .conftest import frame_of
 

@@ -1,0 +1,60 @@
+"""The depth test: which of the pipeline's pixels are visible.
+
+The pipeline computes every covered pixel of every triangle it is given (its
+cycles count them all); where triangles overlap, the nearest one's pixel is
+the one an image shows. Depth is interpolated at the pixel centre from the
+triangle's vertex depths, a quantity linear on screen (view depth for
+orthographic and screen cameras, ``-1 / depth`` for perspective ones, see
+:func:`arcshade.model.scene_file.screen_triangles`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import Frame
+
+__all__ = ["pixel_depth", "visible"]
+
+
+def pixel_depth(frame: Frame, depth, row, x) -> np.ndarray:
+    """Depth at pixel centres.
+
+    frame : the prepared stream; depth : (T, 3) float64 vertex depths in the
+        stream's input vertex order; row, x : (P,) int64 each pixel's row and
+        column (as :class:`~arcshade.model.pipeline.Interpolated` gives them)
+    Returns : (P,) float64
+    """
+    r = frame.raster
+    tri = r.tri[row]
+    v = frame.verts[tri].astype(np.float64) / frame.one  # sorted vertices, pixels
+    z = np.take_along_axis(np.asarray(depth, dtype=np.float64), frame.order, axis=1)[tri]
+    px, py = x + 0.5, r.y[row] + 0.5
+
+    def edge(a, b):
+        return (v[:, b, 0] - v[:, a, 0]) * (py - v[:, a, 1]) - (v[:, b, 1] - v[:, a, 1]) * (
+            px - v[:, a, 0])
+
+    w = np.stack([edge(1, 2), edge(2, 0), edge(0, 1)], axis=1)
+    total = w.sum(axis=1)
+    w = w / np.where(total != 0, total, 1.0)[:, None]
+    return np.einsum("pi,pi->p", w, z)
+
+
+def visible(frame: Frame, depth, row, x) -> np.ndarray:
+    """``(P,)`` bool: the pixel is the nearest at its position (ties: the
+    earlier triangle in the stream). ``depth=None`` keeps the last triangle's
+    pixel, as a stream without depth is drawn in order."""
+    r = frame.raster
+    pid = r.y[row].astype(np.int64) * r.width + x
+    idx = np.arange(pid.size)
+    if depth is None:
+        key = -idx.astype(np.float64)
+    else:
+        key = pixel_depth(frame, depth, row, x)
+    order = np.lexsort((idx, key, pid))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = pid[order][1:] != pid[order][:-1]
+    out = np.zeros(pid.size, dtype=bool)
+    out[order[first]] = True
+    return out
