@@ -164,6 +164,8 @@ def load_scene(path: str | Path) -> Scene:
         mesh = builtin(rd.string("mesh.builtin", m["builtin"], sorted(BUILTIN)))
     else:
         obj = path.parent / rd.string("mesh.obj", m["obj"])
+        if not obj.is_file():
+            rd.fail("mesh.obj", f"{obj}: cannot read (no such file)")
         mesh = load_obj(obj)
     transform = {
         "scale": rd.number("mesh.scale", m.get("scale", 1.0), positive=True),

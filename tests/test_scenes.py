@@ -1,0 +1,220 @@
+"""Scene files, built-in meshes, the OBJ reader, the front end (projection,
+back-face culling) and the depth test."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from arcshade.model.geometry import Frame
+from arcshade.model.golden import golden
+from arcshade.model.meshes import BUILTIN
+from arcshade.model.obj import load_obj
+from arcshade.model.scene_file import default_scene, load_scene, screen_triangles
+from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.visibility import visible
+from arcshade.sim.cli import main
+
+from .conftest import frame_of
+
+
+def refused(tmp_path, scene_text, message, obj_text=None):
+    """``arcshade run`` refuses the scene: exit 2, one line naming the file
+    at fault (the OBJ file when it is the OBJ's problem), no outputs."""
+    import contextlib
+    import io
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(scene_text)
+    blamed = scene
+    if obj_text is not None:
+        blamed = tmp_path / "m.obj"
+        blamed.write_text(obj_text)
+    before = sorted(tmp_path.iterdir())
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(["run", str(scene), "--out", str(tmp_path / "out"), "-q"])
+    lines = err.getvalue().strip().splitlines()
+    assert code == 2 and len(lines) == 1, err.getvalue()
+    assert str(blamed) in lines[0] and message in lines[0], lines[0]
+    assert sorted(tmp_path.iterdir()) == before
+
+SCENES = sorted((Path(__file__).parent.parent / "scenes").glob("*.toml"))
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN))
+def test_builtin_meshes_wind_outwards_with_unit_normals(name):
+    mesh = BUILTIN[name]()
+    p, n = mesh.triangles()
+    np.testing.assert_allclose(np.linalg.norm(n, axis=-1), 1.0, atol=1e-12)
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    # counter-clockwise from outside: the face normal agrees with the vertex normals
+    assert np.all(np.einsum("ij,ij->i", face, n.mean(axis=1)) > 0)
+
+
+def test_the_sphere_scene_file_is_the_built_in_scene():
+    a = default_scene()
+    b, counts = screen_triangles(load_scene(Path("scenes/sphere.toml")))
+    np.testing.assert_allclose(b.verts, a.verts, atol=1e-9)
+    np.testing.assert_allclose(b.normals, a.normals, atol=1e-12)
+    assert counts == {"mesh": 2208, "behind_camera": 0, "back_faces": 1104, "off_screen": 0,
+                      "kept": 1104}
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_every_example_scene_runs(path, tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["front_end"]["kept"] == rep["triangles"] > 0
+    assert 0 < rep["pixels_visible"] <= rep["pixels"]
+    for f in ("shaded.png", "reference.png", "error.png", "pixels.npz"):
+        assert (out / f).stat().st_size > 0
+
+
+def _two_squares(near_first: bool):
+    """Two overlapping screen-space quads (four triangles) at depths 1 and 2."""
+    def quad(x0, y0, x1, y1, z):
+        v = [[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]]
+        return [[v[0], v[3], v[2]], [v[0], v[2], v[1]]]  # clockwise on screen: front
+
+    near, far = quad(2, 2, 10, 10, 1.0), quad(6, 6, 14, 14, 2.0)
+    tris = np.array(near + far if near_first else far + near)
+    normals = np.broadcast_to([0.0, 0.0, 1.0], tris.shape).copy()
+    return ScreenTriangles(16, 16, tris[..., :2], normals, depth=tris[..., 2])
+
+
+@pytest.mark.parametrize("near_first", [True, False])
+def test_the_depth_test_keeps_the_nearest_pixel(near_first):
+    scene = _two_squares(near_first)
+    frame = frame_of(scene)
+    from arcshade.model.config import PipelineConfig
+
+    interp = golden(frame, PipelineConfig()).interp
+    vis = visible(frame, scene.depth, interp.row, interp.x)
+    y = frame.raster.y[interp.row]
+    tri = frame.raster.tri[interp.row]
+    near = np.isin(tri, [0, 1] if near_first else [2, 3])
+    overlap = (interp.x >= 6) & (interp.x < 10) & (y >= 6) & (y < 10)
+    assert overlap.any()
+    assert np.all(vis[overlap] == near[overlap])  # the near square wins where they overlap
+    assert np.all(vis[~overlap])  # and every other pixel is seen
+    # one pixel per position
+    pid = y[vis] * 16 + interp.x[vis]
+    assert np.unique(pid).size == pid.size
+
+
+def test_back_faces_and_cameras(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('[mesh]\nbuiltin = "icosahedron"\n[camera]\nprojection = "perspective"\n'
+                 'width = 64\nheight = 64\nposition = [0, 0, 4]\n')
+    tris, counts = screen_triangles(load_scene(f))
+    # a convex solid: its front faces are those facing the eye (face normal . view < 0)
+    assert counts["back_faces"] + counts["kept"] == 20 and 5 <= counts["kept"] <= 12
+    assert np.all(tris.depth < 0)  # perspective depth key: -1 / z
+    f.write_text('[mesh]\nbuiltin = "icosahedron"\n[camera]\ncull_back_faces = false\n')
+    assert screen_triangles(load_scene(f))[1]["kept"] == 20
+
+
+OBJ = """# a square pyramid, normals given per face vertex
+v 0 1 0
+v -1 0 -1
+v 1 0 -1
+v 1 0 1
+v -1 0 1
+vn 0 1 0
+vn -0.6 0.5 -0.6
+vn 0.6 0.5 -0.6
+vn 0.6 0.5 0.6
+vn -0.6 0.5 0.6
+f 1//1 5//5 4//4
+f 1//1 4//4 3//3
+f 1/1/1 3/3/3 2/2/2
+f -5//-5 -4//-4 -1//-1
+"""
+
+
+def test_obj_with_normal_indices(tmp_path):
+    p = tmp_path / "m.obj"
+    p.write_text(OBJ)
+    mesh = load_obj(p)
+    assert mesh.faces.shape == (4, 3)
+    np.testing.assert_array_equal(mesh.faces[3], [0, 1, 4])  # negative indices
+    np.testing.assert_allclose(np.linalg.norm(mesh.normals, axis=1), 1.0)
+
+
+def test_obj_without_normal_indices(tmp_path):
+    p = tmp_path / "m.obj"
+    # a quad (fanned into two triangles) with one vn per v, used by index
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                 "vn 0 0 1\nvn 0 0 1\nvn 0 0 2\nvn 0 0 1\nf 1 2 3 4\n")
+    mesh = load_obj(p)
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2], [0, 2, 3]])
+    np.testing.assert_allclose(mesh.normals[mesh.face_normals], np.broadcast_to([0, 0, 1.0],
+                                                                               (2, 3, 3)))
+    # no vn at all: area-weighted vertex normals
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3\nf 1 3 4\n")
+    mesh = load_obj(p)
+    np.testing.assert_allclose(mesh.normals[mesh.face_normals], np.broadcast_to([0, 0, 1.0],
+                                                                               (2, 3, 3)))
+
+
+BAD_OBJ = [
+    ("v 0 0 0\n", "no faces"),
+    ("v 0 0 0\nv 1 0 0\nf 1 2 3\n", "line 3: face: vertex index 3 does not exist"),
+    ("v 0 0 nan\n", "line 1: v: nan is not finite"),
+    ("v 0 0\n", "line 1: v needs 3 numbers"),
+    ("v 0 0 x\n", 'line 1: v: "x" is not a number'),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n", "zero length"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2 3\n", "normals for some vertices"),
+    ("v 0 0 0\nv 1 0 0\nf 1 2\n", "face needs 3 or more vertices"),
+    ("bogus 1 2\n", 'unknown record "bogus"'),
+]
+
+
+@pytest.mark.parametrize("text,message", BAD_OBJ)
+def test_bad_obj_files(tmp_path, text, message):
+    refused(tmp_path, '[mesh]\nobj = "m.obj"\n', message, obj_text=text)
+
+
+BAD_SCENES = [
+    ("[mesh\n", "not valid TOML"),
+    ("[camera]\nwidth = 2\n", "mesh: give exactly one of"),
+    ('[mesh]\nbuiltin = "teapot"\n', 'mesh.builtin: "teapot" is not one of'),
+    ('[mesh]\nbuiltin = "sphere"\nobj = "x.obj"\n', "give exactly one of"),
+    ('[mesh]\nobj = "missing.obj"\n', "missing.obj: cannot read"),
+    ('[mesh]\nbuiltin = "sphere"\n[camera]\nwidth = 0\n', "camera.width: 0 is outside"),
+    ('[mesh]\nbuiltin = "sphere"\n[camera]\nwidth = "wide"\n', "camera.width: expected an integer"),
+    ('[mesh]\nbuiltin = "sphere"\n[camera]\nprojection = "fisheye"\n', "camera.projection"),
+    ('[mesh]\nbuiltin = "sphere"\n[camera]\nup = [0, 0, 1]\n', "camera.up: is parallel"),
+    ('[mesh]\nbuiltin = "sphere"\n[[lights]]\nintensity = 1\n', "lights[0].direction: missing"),
+    ('[mesh]\nbuiltin = "sphere"\n[[lights]]\ndirection = [0, 0, 0]\n', "must not be zero"),
+    ('[mesh]\nbuiltin = "sphere"\n[material]\nshine = 3\n', "material.shine: unknown key"),
+    ('[mesh]\nbuiltin = "sphere"\n[material]\ndiffuse = nan\n', "material.diffuse: nan is not"),
+    ('[mesh]\nbuiltin = "sphere"\n[pipeline.formats]\nnormal_frac = 2\n', "normal_frac = 2"),
+    ('scale = 2\n[mesh]\nbuiltin = "sphere"\n', "scale: unknown key"),
+    ('[mesh]\nbuiltin = "sphere"\nscale = -1\n', "mesh.scale: -1 must be above 0"),
+]
+
+
+@pytest.mark.parametrize("text,message", BAD_SCENES)
+def test_bad_scene_files(tmp_path, text, message):
+    refused(tmp_path, text, message)
+
+
+def test_scene_pipeline_section_is_used_unless_config_is_given(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('[mesh]\nbuiltin = "lowpoly-sphere"\n[camera]\nwidth = 32\nheight = 32\n'
+                 '[pipeline.method]\nmode = "per-scanline"\n')
+    out = tmp_path / "o"
+    assert main(["run", str(f), "--out", str(out), "-q"]) == 0
+    assert json.loads((out / "report.json").read_text())["config"]["method"]["mode"] == \
+        "per-scanline"
+
+
+def test_frame_of_a_scene_is_the_frame_of_its_stream():
+    tris, _ = screen_triangles(load_scene(Path("scenes/normals.toml")))
+    f = Frame.build(tris.quantised_verts(4), tris.normals, tris.width, tris.height, 4)
+    assert f.triangles == len(tris.verts)
