@@ -203,3 +203,112 @@ def test_the_catalogue_refusals(tmp_path):
         assert code == 2 and message in err and str(path) in err, (what, err)
         assert len(err.strip().splitlines()) == 1
         assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------
+# scene files and OBJ meshes
+
+GOOD_SCENE = """name = "fuzz"
+[mesh]
+builtin = "lowpoly-sphere"
+rotate_deg = [10, 20, 0]
+[camera]
+projection = "perspective"
+width = 32
+height = 24
+position = [0, 0, 4]
+fov_deg = 40
+[[lights]]
+direction = [0, 0.5, 1]
+intensity = 0.8
+[material]
+diffuse = 0.7
+specular = 0.2
+"""
+
+
+@st.composite
+def scene_texts(draw):
+    """The good scene with one line's value replaced by any TOML value, a line
+    dropped, or a key renamed."""
+    lines = GOOD_SCENE.splitlines()
+    i = draw(st.integers(0, len(lines) - 1))
+    line = lines[i]
+    choice = draw(st.integers(0, 2))
+    if choice == 0 and "=" in line:
+        key = line.split("=")[0].strip()
+        value = draw(st.one_of(TOML_SCALAR, st.lists(TOML_SCALAR, max_size=4)))
+        text = ("[" + ", ".join(_toml_value(x) for x in value) + "]"
+                if isinstance(value, list) else _toml_value(value))
+        lines[i] = f"{key} = {text}"
+    elif choice == 1:
+        del lines[i]
+    else:
+        lines[i] = draw(st.text("abcdefghijklmnopqrstuvwxyz_[]=. 0123456789", max_size=20))
+    return "\n".join(lines) + "\n"
+
+
+@FUZZ
+@given(st.one_of(st.binary(max_size=200).map(lambda b: ("bytes", b)),
+                 scene_texts().map(lambda t: ("text", t))))
+def test_scene_reader_never_crashes(tmp_path, case):
+    from arcshade.model.scene_file import load_scene, screen_triangles
+
+    kind, value = case
+    path = tmp_path / "fuzz.toml"
+    if kind == "bytes":
+        path.write_bytes(value)
+    else:
+        path.write_text(value, encoding="utf-8")
+    scene = _check_reader(load_scene, path)
+    if scene is not None:  # and the front end either projects it or says why
+        try:
+            tris, counts = screen_triangles(scene)
+        except InputError as e:
+            assert "\n" not in str(e)
+        else:
+            _valid_triangles(tris) if len(tris.verts) else None
+            assert counts["kept"] == len(tris.verts)
+
+
+OBJ_RECORDS = st.one_of(
+    st.tuples(st.just("v"), st.lists(st.floats(allow_nan=True, allow_infinity=True),
+                                     min_size=0, max_size=4)),
+    st.tuples(st.just("vn"), st.lists(st.floats(-2, 2), min_size=2, max_size=4)),
+    st.tuples(st.just("f"), st.lists(st.tuples(st.integers(-6, 8),
+                                               st.sampled_from(["", "/", "//", "/1/"]),
+                                               st.integers(-6, 8)), min_size=0, max_size=5)),
+    st.tuples(st.sampled_from(["vt", "o", "g", "s", "#", "bogus"]), st.just([])),
+)
+
+
+def _obj_line(rec):
+    kind, args = rec
+    if kind == "f":
+        parts = []
+        for v, sep, n in args:
+            parts.append(str(v) if sep == "" else f"{v}{sep}" + (str(n) if sep != "/" else ""))
+        return "f " + " ".join(parts)
+    return kind + " " + " ".join(str(a) for a in args)
+
+
+@FUZZ
+@given(st.one_of(st.binary(max_size=200).map(lambda b: ("bytes", b)),
+                 st.lists(OBJ_RECORDS, max_size=14).map(
+                     lambda r: ("text", "\n".join(map(_obj_line, r)) + "\n"))))
+def test_obj_reader_never_crashes(tmp_path, case):
+    from arcshade.model.obj import load_obj
+
+    kind, value = case
+    path = tmp_path / "fuzz.obj"
+    if kind == "bytes":
+        path.write_bytes(value)
+    else:
+        path.write_text(value, encoding="utf-8")
+    mesh = _check_reader(load_obj, path)
+    if mesh is not None:
+        assert mesh.faces.shape[1] == 3 and mesh.faces.shape == mesh.face_normals.shape
+        assert mesh.faces.min() >= 0 and mesh.faces.max() < len(mesh.positions)
+        assert np.isfinite(mesh.positions).all()
+        used = mesh.normals[np.unique(mesh.face_normals)]
+        np.testing.assert_allclose(np.linalg.norm(used, axis=1), 1.0, atol=1e-9)
