@@ -131,6 +131,8 @@ class Method(_Coerced):
         that the loop-carried multiply may take ``lookahead`` clock cycles.
     subdivide_below : a triangle whose ``cos psi`` (the least pairwise cosine
         of its vertex normals) is below this is flagged for subdivision.
+    subdivide_depth : the front end splits a flagged triangle into four, and
+        its parts again, at most this many levels (``0``: flag only).
     """
 
     mode: Mode = Mode.PER_TRIANGLE
@@ -139,6 +141,7 @@ class Method(_Coerced):
     start: StartStep = StartStep.SERIES
     lookahead: int = 2
     subdivide_below: float = 0.77
+    subdivide_depth: int = 3
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,7 @@ class PipelineConfig:
             "formats.offset_frac": (f.offset_frac, 2, 16),
             "formats.subpixel_bits": (f.subpixel_bits, 1, 8),
             "method.lookahead": (m.lookahead, 1, 16),
+            "method.subdivide_depth": (m.subdivide_depth, 0, 8),
             "timing.setup_cycles": (t.setup_cycles, 1, 10_000),
             "timing.setup_interval": (t.setup_interval, 1, 10_000),
             "timing.setup_queue": (t.setup_queue, 1, 1024),

@@ -116,7 +116,7 @@ def _cmd_run(args) -> int:
             say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, about "
                 f"{res.cycles.total / 3 / 60:.0f} min (use a small --triangles file)")
         sb = cfg.formats.subpixel_bits
-        co = run_rtl(args.sim, res.frame, scene.quantised_verts(sb), scene.normals, cfg,
+        co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.scene.normals, cfg,
                      res.gold, res.cycles, progress=say)
         progress.done(args.sim)
         res.sim = {"name": args.sim, "cycle_exact": co.cycle_exact}

@@ -22,6 +22,7 @@ from arcshade.model.geometry import Frame
 from arcshade.model.golden import GoldenResult, golden
 from arcshade.model.scene_file import Material
 from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.subdivide import subdivide
 from arcshade.model.visibility import visible
 
 from arcshade import __version__
@@ -60,6 +61,7 @@ class RunResult:
     times: dict = field(default_factory=dict)
     rtl: object = None  # a CosimResult, when an RTL simulator ran
     front_end: dict | None = None  # triangle counts, for a scene file
+    subdivision: dict = field(default_factory=dict)  # what subdivide() did
 
     @property
     def visible(self) -> np.ndarray:
@@ -79,6 +81,7 @@ class RunResult:
             "pixels": int(self.gold.raw.shape[0]),
             "pixels_visible": int(np.count_nonzero(self.visible)),
             "rows": int(f.raster.tri.size),
+            "subdivision": self.subdivision,
             "subdivision_flagged": int(np.count_nonzero(self.gold.interp.subdivide)),
             "saturated_outputs": self.gold.saturated,
             "cycles": {**self.cycles.to_dict(), "model": self.cycles.total},
@@ -92,7 +95,9 @@ class RunResult:
 
 
 def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress) -> RunResult:
-    """Golden model, float64 algorithm, references, budget and cycle model."""
+    """Adaptive subdivision, then the golden model, float64 algorithm,
+    references, budget and cycle model."""
+    scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
     sb = cfg.formats.subpixel_bits
     frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width, scene.height, sb)
     progress.done("raster")
@@ -104,7 +109,8 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress) ->
     progress.done("budget")
     cycles = cycle_model(frame, cfg.timing)
     progress.done("cycles")
-    return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times)
+    return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,
+                     subdivision=split)
 
 
 def _shade(normals, scene: ScreenTriangles):

@@ -68,7 +68,7 @@ def test_every_example_scene_runs(path, tmp_path):
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
-    assert rep["front_end"]["kept"] == rep["triangles"] > 0
+    assert rep["front_end"]["kept"] + rep["subdivision"]["added"] == rep["triangles"] > 0
     assert 0 < rep["pixels_visible"] <= rep["pixels"]
     for f in ("shaded.png", "reference.png", "error.png", "pixels.npz"):
         assert (out / f).stat().st_size > 0

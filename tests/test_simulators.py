@@ -117,7 +117,8 @@ def test_cli_reports_the_rtl_comparison(sim, tmp_path):
     # Verilator: all of them and random triangles
     name, cases = ("narrow", FOUR_HARD_CASES + [8, 9]) if sim == "icarus" else ("default", None)
     cfg, scene, verts, frame, gold, cyc = prepared(name, seed=8, count=5, cases=cases)
-    (tmp_path / "cfg.toml").write_text(toml_of(cfg))
+    # the stream as given (subdivision has its own test below)
+    (tmp_path / "cfg.toml").write_text(toml_of(cfg.replace(method={"subdivide_depth": 0})))
     tri = tmp_path / "tris.json"
     tri.write_text(json.dumps({"width": WIDTH, "height": HEIGHT, "triangles": [
         {"v": scene.verts[t].tolist(), "n": scene.normals[t].tolist()}
@@ -131,3 +132,19 @@ def test_cli_reports_the_rtl_comparison(sim, tmp_path):
     assert rep["cycles"]["total"] == cyc.total
     with np.load(out / "pixels.npz") as px:
         assert len(px["x"]) == len(expected_pixels(frame, gold))
+
+
+@needs_verilator
+def test_a_subdivided_scene_stays_bit_exact_in_verilator(tmp_path):
+    """A low-poly scene file: the front end splits every triangle; the RTL
+    gets the parts and matches the golden model on every pixel and cycle."""
+    f = tmp_path / "s.toml"
+    f.write_text(f'[mesh]\nbuiltin = "icosahedron"\n[camera]\nwidth = {WIDTH}\n'
+                 f'height = {HEIGHT}\nextent = 2.6\n')
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--sim", "verilator", "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["subdivision"]["flagged"] == rep["front_end"]["kept"] > 0
+    assert rep["triangles"] == 4 * rep["front_end"]["kept"]
+    assert rep["bit_exact"] is True and rep["sim"]["cycle_exact"] is True
+    assert rep["cycles"]["total"] == rep["cycles"]["model"]
