@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["staged_output", "write_json", "write_npz", "write_image", "write_heatmap"]
+__all__ = ["staged_output", "write_json", "write_npz", "write_image", "write_heatmap",
+           "write_compare"]
 
 
 @contextmanager
@@ -88,6 +89,36 @@ def write_heatmap(path: Path, field: np.ndarray, title: str, label: str) -> None
     ax.set_xlabel("x (pixels)")
     ax.set_ylabel("y (pixels)")
     fig.colorbar(im, ax=ax, label=label, shrink=0.85)
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+    plt.close(fig)
+
+
+def write_compare(path: Path, shaded: np.ndarray, reference: np.ndarray, covered: np.ndarray,
+                  title: str) -> None:
+    """Side by side: the pipeline's image, the reference's, and their
+    difference in 8-bit LSBs (``(H, W)`` or ``(H, W, 3)`` images, ``(H, W)``
+    bool ``covered``)."""
+    plt = _plt()
+    diff = np.abs(shaded.astype(np.float64) - reference.astype(np.float64))
+    if diff.ndim == 3:
+        diff = diff.max(axis=2)
+    diff = np.where(covered, diff, np.nan)
+    h, w = covered.shape
+    fig, axes = plt.subplots(1, 3, figsize=(12.0, 4.0 * h / w + 0.9), dpi=100)
+    grey = {"cmap": "gray", "vmin": 0, "vmax": 255} if shaded.ndim == 2 else {}
+    for ax, img, name in ((axes[0], shaded, "pipeline"), (axes[1], reference, "reference")):
+        ax.imshow(np.clip(img, 0, 255).astype(np.uint8), interpolation="nearest", **grey)
+        ax.set_title(name, fontsize=10)
+        ax.set_axis_off()
+    top = max(1.0, float(np.nanmax(diff)) if covered.any() else 1.0)
+    im = axes[2].imshow(np.ma.masked_invalid(diff), cmap="inferno", vmin=0, vmax=top,
+                        interpolation="nearest")
+    axes[2].set_facecolor("#203040")
+    axes[2].set_title("|pipeline - reference|", fontsize=10)
+    axes[2].set_axis_off()
+    fig.colorbar(im, ax=axes[2], label="8-bit LSBs", shrink=0.85)
+    fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     fig.savefig(path, format="png")
     plt.close(fig)

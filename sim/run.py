@@ -27,7 +27,14 @@ from arcshade.model.visibility import visible
 
 from arcshade import __version__
 
-from .outputs import staged_output, write_heatmap, write_image, write_json, write_npz
+from .outputs import (
+    staged_output,
+    write_compare,
+    write_heatmap,
+    write_image,
+    write_json,
+    write_npz,
+)
 
 __all__ = ["Progress", "RunResult", "simulate", "write_run"]
 
@@ -144,10 +151,14 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
     row, x = res.gold.interp.row, res.gold.interp.x
     vis = res.visible
     vr, vx = row[vis], x[vis]
+    shaded = _image(f, vr, vx, _shade(b.fixed[vis], res.scene))
+    reference = _image(f, vr, vx, _shade(b.reference[vis], res.scene))
+    covered = _image(f, vr, vx, np.ones(vr.size)) > 0
     with staged_output(out_dir) as stage:
-        write_image(stage / "shaded.png", _image(f, vr, vx, _shade(b.fixed[vis], res.scene)))
-        write_image(stage / "reference.png",
-                    _image(f, vr, vx, _shade(b.reference[vis], res.scene)))
+        write_image(stage / "shaded.png", shaded)
+        write_image(stage / "reference.png", reference)
+        write_compare(stage / "compare.png", shaded, reference, covered,
+                      f"{res.scene.name} ({res.sim['name']})")
         write_heatmap(
             stage / "error.png",
             _image(f, vr, vx, b.errors["total"][vis], fill=np.nan),
@@ -168,6 +179,13 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
         )
         progress.done("images")
         report = res.report()
+        lsb = np.abs(shaded - reference)
+        lsb = lsb.max(axis=2) if lsb.ndim == 3 else lsb
+        report["error"]["intensity_lsb"] = {
+            "max": float(lsb[covered].max(initial=0)),
+            "mean": float(lsb[covered].mean()) if covered.any() else 0.0,
+            "pixels_off_by_one_or_more": int(np.count_nonzero(lsb[covered] >= 1)),
+        }
         if res.rtl is not None:
             report["cycles"]["total"] = res.rtl.cycles_rtl  # measured on the RTL
         report["timing_s"] = dict(progress.times)

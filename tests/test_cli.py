@@ -41,8 +41,12 @@ def test_default_run_writes_every_output(default_run):
         for stat in ("max_deg", "mean_deg", "p99_deg"):
             assert rep["error"][part][stat] >= 0
     assert rep["error"]["total"]["max_deg"] < 0.2
-    for name in ("shaded.png", "reference.png", "error.png"):
+    for name in ("shaded.png", "reference.png", "error.png", "compare.png"):
         assert (out / name).read_bytes()[:8] == PNG
+    # the shading's error in 8-bit LSBs: the default scene's normals are
+    # within 0.03 deg, a fraction of an LSB for all but rounding ties
+    lsb = rep["error"]["intensity_lsb"]
+    assert lsb["max"] <= 1.0 and lsb["mean"] < 0.05
     with np.load(out / "pixels.npz") as z:
         n = rep["pixels"]
         for k in ("x", "y", "tri", "raw", "normal", "algorithm", "reference"):
