@@ -125,7 +125,8 @@ def _cmd_run(args) -> int:
     if not args.quiet:
         for line in summary_lines(report):
             print(line)
-        print(f"wrote {args.out}/: report.json shaded.png reference.png error.png compare.png pixels.npz")
+        print(f"wrote {args.out}/: report.json shaded.png reference.png error.png "
+              "compare.png pixels.npz")
     return 0
 
 
