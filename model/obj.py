@@ -116,4 +116,4 @@ def load_obj(path: str | Path) -> Mesh:
                          f"{path}: vertex {int(bad[0] - len(nrm)) + 1}: no normal (its faces "
                          "have no area)")
     n = n / np.where(length > 0, length, 1.0)[:, None]
-    return Mesh(p, n, f, fn, path.stem)
+    return Mesh(p, n, f, fn, str(path))
