@@ -54,7 +54,7 @@ import numpy as np
 from .bounds import corrected_span_error_deg, delta_rad, formula1_span_error_deg
 from .config import Form, Formats, Method, Mode, PipelineConfig, SetupFormula
 from .fixed import Rounding
-from .geometry import Frame
+from .geometry import EDGE_ENDS, Frame
 
 __all__ = [
     "ENDPOINT_GAIN",
@@ -295,16 +295,24 @@ def triangle_psi(normals) -> np.ndarray:
         axis=-1, initial=0.0)
 
 
+def _longest_scanline(frame: Frame):
+    """``(T,)`` the longest scanline's weight ``dy01 / dy02`` along the long
+    edge and its length in pixels (the row through the middle vertex)."""
+    v = frame.verts.astype(np.float64)
+    dy01, dy02 = v[:, 1, 1] - v[:, 0, 1], v[:, 2, 1] - v[:, 0, 1]
+    tall = dy02 > 0
+    dy = np.where(tall, dy02, 1.0)
+    cross = np.abs((v[:, 1, 0] - v[:, 0, 0]) * dy02 - dy01 * (v[:, 2, 0] - v[:, 0, 0]))
+    return np.where(tall, dy01 / dy, 0.0), np.where(tall, cross / dy, 0.0) / frame.one
+
+
 def _shortest_span(frame: Frame, method: Method) -> np.ndarray:
     """``(T,)`` pixels of the arc a span steps along: per triangle the longest
     scanline (its step serves every row), per scanline the shortest visible
     row's edge-to-edge length."""
-    t = frame.triangles
-    v = frame.verts.astype(np.float64)
     if method.mode is Mode.PER_TRIANGLE:
-        dy01, dy02 = v[:, 1, 1] - v[:, 0, 1], v[:, 2, 1] - v[:, 0, 1]
-        cross = np.abs((v[:, 1, 0] - v[:, 0, 0]) * dy02 - dy01 * (v[:, 2, 0] - v[:, 0, 0]))
-        return np.where(dy02 > 0, cross / np.where(dy02 > 0, dy02, 1.0), 0.0) / frame.one
+        return _longest_scanline(frame)[1]
+    t = frame.triangles
     r = frame.raster
     dy = frame.edge_dy.astype(np.float64) * frame.one
     d_l = frame.g_left / np.maximum(dy[r.tri, frame.left], 1.0)
@@ -351,14 +359,9 @@ def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
     # per-triangle mode the polygon's (the longest scanline over its length),
     # per scanline at most psi (a sliver's row may hold all of it)
     n = frame.normals
-    ends = ((0, 2), (0, 1), (1, 2))  # EDGE_ENDS
-    edge_angle = np.stack([_angle(n[:, a], n[:, b]) for a, b in ends], axis=-1)
+    edge_angle = np.stack([_angle(n[:, a], n[:, b]) for a, b in EDGE_ENDS], axis=-1)
     edge_step = (edge_angle / np.maximum(frame.edge_rows, 1)).max(axis=1, initial=0.0)
-    v = frame.verts.astype(np.float64)
-    dy01, dy02 = v[:, 1, 1] - v[:, 0, 1], v[:, 2, 1] - v[:, 0, 1]
-    weight = np.where(dy02 > 0, dy01 / np.where(dy02 > 0, dy02, 1.0), 0.0)
-    cross = np.abs((v[:, 1, 0] - v[:, 0, 0]) * dy02 - dy01 * (v[:, 2, 0] - v[:, 0, 0]))
-    longest = np.where(dy02 > 0, cross / np.where(dy02 > 0, dy02, 1.0), 0.0) / frame.one
+    weight, longest = _longest_scanline(frame)
     span_step = psi / np.maximum(longest, 1.0) if m.mode is Mode.PER_TRIANGLE else psi
     approx = approximation_bound_rad(psi, m, edge_steps=edge, span_steps=span,
                                      edge_step=edge_step, span_step=span_step,

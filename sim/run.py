@@ -8,6 +8,7 @@ The output folder receives (formats in ``docs/formats.md``):
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from dataclasses import dataclass, field
@@ -70,7 +71,7 @@ class RunResult:
     front_end: dict | None = None  # triangle counts, for a scene file
     subdivision: dict = field(default_factory=dict)  # what subdivide() did
 
-    @property
+    @functools.cached_property
     def visible(self) -> np.ndarray:
         """(P,) bool: the pixels the depth test keeps."""
         i = self.gold.interp

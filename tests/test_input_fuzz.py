@@ -58,6 +58,18 @@ def _check_reader(read, path: Path):
         return None
 
 
+def _write_case(path: Path, case) -> Path:
+    """Write a ``("bytes", b)``, ``("json", doc)`` or ``("text", t)`` case."""
+    kind, value = case
+    if kind == "bytes":
+        path.write_bytes(value)
+    elif kind == "json":
+        path.write_text(json.dumps(value), encoding="utf-8")  # NaN, Infinity included
+    else:
+        path.write_text(value, encoding="utf-8")
+    return path
+
+
 def _paths(doc):
     """Every ``(container, key)`` place in a JSON document."""
     if isinstance(doc, dict):
@@ -94,12 +106,7 @@ def _valid_triangles(scene: ScreenTriangles):
                  JSON.map(lambda d: ("json", d)),
                  mutated(GOOD_TRIANGLES).map(lambda d: ("json", d))))
 def test_triangle_reader_never_crashes(tmp_path, case):
-    kind, value = case
-    path = tmp_path / "fuzz.json"
-    if kind == "bytes":
-        path.write_bytes(value)
-    else:
-        path.write_text(json.dumps(value), encoding="utf-8")  # NaN, Infinity included
+    path = _write_case(tmp_path / "fuzz.json", case)
     scene = _check_reader(load_triangles, path)
     if scene is not None:
         _valid_triangles(scene)
@@ -149,12 +156,7 @@ def config_texts(draw):
 @given(st.one_of(st.binary(max_size=200).map(lambda b: ("bytes", b)),
                  config_texts().map(lambda t: ("text", t))))
 def test_config_reader_never_crashes(tmp_path, case):
-    kind, value = case
-    path = tmp_path / "fuzz.toml"
-    if kind == "bytes":
-        path.write_bytes(value)
-    else:
-        path.write_text(value, encoding="utf-8")
+    path = _write_case(tmp_path / "fuzz.toml", case)
     cfg = _check_reader(PipelineConfig.load, path)
     if cfg is not None:  # a valid configuration survives its own round trip
         back = tmp_path / "back.toml"
@@ -254,12 +256,7 @@ def scene_texts(draw):
 def test_scene_reader_never_crashes(tmp_path, case):
     from arcshade.model.scene_file import load_scene, screen_triangles
 
-    kind, value = case
-    path = tmp_path / "fuzz.toml"
-    if kind == "bytes":
-        path.write_bytes(value)
-    else:
-        path.write_text(value, encoding="utf-8")
+    path = _write_case(tmp_path / "fuzz.toml", case)
     scene = _check_reader(load_scene, path)
     if scene is not None:  # and the front end either projects it or says why
         try:
@@ -299,12 +296,7 @@ def _obj_line(rec):
 def test_obj_reader_never_crashes(tmp_path, case):
     from arcshade.model.obj import load_obj
 
-    kind, value = case
-    path = tmp_path / "fuzz.obj"
-    if kind == "bytes":
-        path.write_bytes(value)
-    else:
-        path.write_text(value, encoding="utf-8")
+    path = _write_case(tmp_path / "fuzz.obj", case)
     mesh = _check_reader(load_obj, path)
     if mesh is not None:
         assert mesh.faces.shape[1] == 3 and mesh.faces.shape == mesh.face_normals.shape
