@@ -11,8 +11,9 @@ from arcshade.model.scenes import ScreenTriangles
 from hypothesis import settings
 
 # property tests take their case count from the profile: "ci" in the README's
-# test command, "nightly" for the long run (--hypothesis-profile=nightly)
-settings.register_profile("ci", max_examples=1500, deadline=None, database=None)
+# test command (derandomized: the same cases every run), "nightly" for the
+# long, random search (--hypothesis-profile=nightly)
+settings.register_profile("ci", max_examples=1500, deadline=None, database=None, derandomize=True)
 settings.register_profile("nightly", max_examples=30000, deadline=None, database=None)
 settings.load_profile("ci")
 
