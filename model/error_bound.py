@@ -202,18 +202,34 @@ def _coefficient_relative(formats: Formats, method: Method, steps, measured_leng
     return 2.0 * (4.0 * ulp + length) + 3.0 * ulp * doublings
 
 
-def _x_rounding_rad(theta, dx):
-    """Angle error of ``acos(1 - x)`` when ``x = 1 - cos theta`` is off by ``dx``."""
-    x = 2.0 * np.sin(theta / 2.0) ** 2
+def _arc_angle(x):
+    """The arc angle of ``x = 1 - cos theta`` (radians; ``x`` clipped to ``[0, 2]``)."""
+    return 2.0 * np.arcsin(np.sqrt(np.clip(x, 0.0, 2.0) / 2.0))
 
-    def ang(v):
-        return 2.0 * np.arcsin(np.sqrt(np.clip(v, 0.0, 2.0) / 2.0))
 
-    return np.maximum(ang(x + dx) - ang(x), ang(x) - ang(np.maximum(x - dx, 0.0)))
+def _x_rounding_rad(theta, dx, theta_lo=None):
+    """Largest angle error of ``acos(1 - x)`` when ``x = 1 - cos theta`` is off
+    by up to ``dx``, for any arc angle in ``[theta_lo, theta]`` (by default
+    ``theta`` alone).
+
+    Above ``a = acos(1 - dx)`` the error falls with the angle (``acos(1 - x)``
+    is concave in ``x``), so the least angle of the range is the worst. Below
+    ``a`` the word is under one rounding step: it rounds to zero, never up,
+    and the error is the arc itself, at most ``min(theta, a)``. An arc whose
+    angle is below ``a`` is therefore not stepped at all; a span of such arcs
+    holds its first normal.
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    lo = theta if theta_lo is None else np.minimum(np.asarray(theta_lo, np.float64), theta)
+    a = _arc_angle(dx)
+    x = 2.0 * np.sin(np.maximum(lo, a) / 2.0) ** 2
+    above = np.maximum(_arc_angle(x + dx) - _arc_angle(x),
+                       _arc_angle(x) - _arc_angle(np.maximum(x - dx, 0.0)))
+    return np.where(lo < a, np.minimum(theta, a), above)
 
 
 def arc_quantisation_bound(theta, steps, formats: Formats, method: Method, *,
-                           measured_length: bool = False):
+                           measured_length: bool = False, coefficient_arc=None):
     """Bound on the chord between an arc's fixed-point and float64 values at
     any of its ``steps`` values, the arc's two end normals being equal in both.
 
@@ -221,6 +237,9 @@ def arc_quantisation_bound(theta, steps, formats: Formats, method: Method, *,
     steps : array_like int, values on the arc (pixels of a span, rows of an edge)
     measured_length : the arc's length is measured in ``offset_frac`` words
         (per-scanline spans) rather than exact integers
+    coefficient_arc : ``(lo, hi)``, radians, the range of the angle of the arc
+        the coefficient is set up from (default ``(theta, theta)``): a range
+        reaching below one rounding step of ``1 - cos`` may set up no step at all
     Returns : ndarray float64 (a chord of unit normals; radians to first order)
     """
     theta = np.asarray(theta, dtype=np.float64)
@@ -231,7 +250,8 @@ def arc_quantisation_bound(theta, steps, formats: Formats, method: Method, *,
     corrected = method.setup is SetupFormula.CORRECTED
     # 1 - cos theta: one rounding, three more through the corrected polynomial
     dx = r * u * (4.0 if corrected else 1.0)
-    coefficient = _x_rounding_rad(theta, dx) + theta * _coefficient_relative(
+    lo, hi = (theta, theta) if coefficient_arc is None else coefficient_arc
+    coefficient = _x_rounding_rad(hi, dx, lo) + theta * _coefficient_relative(
         formats, method, n, measured_length)
     # start: the tangent T = Nb - (Na.Nb) Na (two roundings), sin(phi)/|T|
     # (five relative roundings), N(0) (two roundings), D(1) (three)
@@ -339,15 +359,37 @@ def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
     edge = frame.edge_rows.max(axis=1, initial=0).astype(np.float64) if t else np.zeros(0)
     r = _rounding_fraction(f.rounding)
     q_in = _SQRT3 * r * 2.0 ** -f.normal_frac  # one rounded vertex normal
-    q_edge = 2.0 * q_in + arc_quantisation_bound(psi, edge, f, m)
-    q_span = arc_quantisation_bound(psi, span, f, m,
-                                    measured_length=m.mode is Mode.PER_SCANLINE)
+    n = frame.normals
+    edge_angle = np.stack([_angle(n[:, a], n[:, b]) for a, b in EDGE_ENDS], axis=-1)
+    weight, longest = _longest_scanline(frame)
+    # the arcs' angles as the setup sees them: from rounded vertex normals
+    # (each within q_in), for the polygon's increment through the rounded,
+    # renormalised far normal of the longest scanline as well
+    wobble = 2.0 * q_in
+    stepped = np.where(frame.edge_rows > 0, edge_angle, np.inf).min(axis=1, initial=np.inf)
+    q_edge = 2.0 * q_in + arc_quantisation_bound(
+        psi, edge, f, m, coefficient_arc=(np.maximum(np.minimum(stepped, psi) - wobble, 0.0),
+                                          psi))
     if m.mode is Mode.PER_TRIANGLE:
+        # every span steps by the longest scanline's arc theta_s over its m
+        # pixels; no row is wider than that one, so no pixel travels further
+        # than theta_s and an error in theta_s reaches each at most once
+        far = n[:, 0] + weight[:, None] * (n[:, 2] - n[:, 0])
+        far = far / np.maximum(np.linalg.norm(far, axis=-1, keepdims=True), 1e-300)
+        theta_s = _angle(n[:, 1], far)
+        wobble_s = 3.0 * q_in + 3.0 * _SQRT3 * r * 2.0 ** -f.state_frac
+        q_span = arc_quantisation_bound(
+            psi, span, f, m, coefficient_arc=(np.maximum(theta_s - wobble_s, 0.0),
+                                              np.minimum(theta_s + wobble_s, psi)))
         # the polygon's step comes from the vertex normals (rounded) through
         # the longest scanline's far normal (rounded, renormalised): a
         # relative error of the increment, at most a whole arc's worth
         q_span = q_span + 2.0 * (2.0 * q_in + 3.0 * _SQRT3 * r * 2.0 ** -f.state_frac
                                  + psi * 4.0 * 2.0 ** (1 - f.coef_bits))
+    else:
+        # a row's arc may hold any angle up to psi (a row near a vertex holds almost none)
+        q_span = arc_quantisation_bound(psi, span, f, m, measured_length=True,
+                                        coefficient_arc=(np.zeros_like(psi), psi))
     # the span's start offset is an offset_frac word (the row unit's
     # reciprocal multiply, floor): an error of 2**-P pixels moves every pixel
     # of the span by that times the normals' angle per pixel, which a sliver
@@ -358,10 +400,7 @@ def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
     # the largest step angles: an edge's angle over its rows; a span's in
     # per-triangle mode the polygon's (the longest scanline over its length),
     # per scanline at most psi (a sliver's row may hold all of it)
-    n = frame.normals
-    edge_angle = np.stack([_angle(n[:, a], n[:, b]) for a, b in EDGE_ENDS], axis=-1)
     edge_step = (edge_angle / np.maximum(frame.edge_rows, 1)).max(axis=1, initial=0.0)
-    weight, longest = _longest_scanline(frame)
     span_step = psi / np.maximum(longest, 1.0) if m.mode is Mode.PER_TRIANGLE else psi
     approx = approximation_bound_rad(psi, m, edge_steps=edge, span_steps=span,
                                      edge_step=edge_step, span_step=span_step,

@@ -25,7 +25,7 @@ from arcshade.model.fixed import Scaled
 from arcshade.model.golden import golden
 from arcshade.model.recurrence import FixedOps, run_arcs
 from arcshade.model.scenes import ScreenTriangles
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from .conftest import frame_of
@@ -95,8 +95,17 @@ def _check_ranges(gold, cfg):
     assert np.abs(gold.state).max(initial=0) < lim
 
 
+#: found by the random search: the longest scanline's arc (0.003 deg) is
+#: under one rounding step of ``1 - cos`` in the 28-bit state, so the
+#: polygon's increment is zero and each span holds its first normal
+FLAT_POLYGON = ScreenTriangles(
+    64, 64, np.array([[[0.0, 0.0], [0.0, 3.0], [4.0, 0.25]]]),
+    np.array([[[0.0, 0.0, 1.0], [7.05899169e-4, 0.0, 0.999999751], [0.0, 0.0, 1.0]]]))
+
+
 @PROPERTY
 @given(triangles(), st.sampled_from(sorted(BOUND_CONFIGS)))
+@example(FLAT_POLYGON, "wide")
 def test_error_within_the_derived_bound(scene, name):
     cfg = BOUND_CONFIGS[name]
     frame = frame_of(scene, cfg.formats.subpixel_bits)
