@@ -40,7 +40,7 @@ def time_golden(scene, cfg, repeat=5):
         t = time.perf_counter()
         verts, frame = prepare(scene, cfg)
         gold = golden(frame, cfg)
-        cyc = cycle_model(frame, cfg.timing)
+        cyc = cycle_model(frame, cfg.timing, cfg.effects.shade_latency)
         best = min(best, time.perf_counter() - t)
     return best, verts, frame, gold, cyc
 
@@ -113,7 +113,7 @@ def main() -> int:
         t = time.perf_counter()
         verts, frame = prepare(big, cfg)
         gold = golden(frame, cfg)
-        cyc = cycle_model(frame, cfg.timing)
+        cyc = cycle_model(frame, cfg.timing, cfg.effects.shade_latency)
         t_model = time.perf_counter() - t
         res = run_rtl("verilator", frame, verts, big.normals, cfg, gold, cyc)
         wall = time.perf_counter() - t

@@ -69,6 +69,15 @@ class ArcLogic:
         return self.lane(shift_round(self.node(sum(a[k] * b[k] for k in range(LANES))),
                                      self.fs, self.rnd))
 
+    def project(self, v, words):
+        """State lanes ``v`` (three) onto constant directions ``words``
+        (``(L, 3)`` ints, ``sfix(1, normal_frac)``): per lane three constant
+        products, one adder tree, one rounding, as
+        :meth:`arcshade.model.golden.FixedArith.project`."""
+        nf = self.cfg.formats.normal_frac
+        return [self.lane(shift_round(self.node(sum(v[i] * int(w[i]) for i in range(LANES))),
+                                      nf, self.rnd)) for w in words]
+
     def chord_x(self, a, b):
         d = [self.lane(b[k] - a[k]) for k in range(LANES)]
         return self.sr(sum(v * v for v in d), self.fs + 1)
@@ -144,7 +153,7 @@ class ArcLogic:
     def product(self, n, coef):
         """The loop's multiply, per lane: ``N * mant`` (or ``N * 2c``)."""
         factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
-        return [self.node(n[i] * factor) for i in range(LANES)]
+        return [self.node(n[i] * factor) for i in range(len(n))]
 
     def scale_products(self, prods, coef):
         """The products brought to the lanes' scale: ``N * mant`` rounded by
@@ -152,21 +161,21 @@ class ArcLogic:
         fraction. The first part of :meth:`combine`, on its own so that a
         pipeline can register it."""
         shift = self.fs if self.form is Form.DIRECT else coef["shift"]
-        return [self.sr(prods[i], shift) for i in range(LANES)]
+        return [self.sr(prods[i], shift) for i in range(len(prods))]
 
     def difference(self, d, scaled):
         """The new difference ``D' = D - k N`` (difference form; the direct
         form's ``2c N - N(t-1)``)."""
         if self.form is Form.DIRECT:
-            return [self.lane(scaled[i] - d[i]) for i in range(LANES)]
-        return [self.dlane(d[i] - scaled[i]) for i in range(LANES)]
+            return [self.lane(scaled[i] - d[i]) for i in range(len(d))]
+        return [self.dlane(d[i] - scaled[i]) for i in range(len(d))]
 
     def advance(self, n, nd):
         """``(N', D')`` from ``N`` and the new difference (direct: ``D`` is
         ``N(t-1)``)."""
         if self.form is Form.DIRECT:
             return nd, list(n)
-        return [self.lane(n[i] + self.sr(nd[i], self.g)) for i in range(LANES)], nd
+        return [self.lane(n[i] + self.sr(nd[i], self.g)) for i in range(len(n))], nd
 
     def combine(self, n, d, prods, coef):
         """The rest of one step, from the products: ``(N', D')``
@@ -188,8 +197,8 @@ class ArcLogic:
         p = self.lookahead
         coef = self.prepare(c1)
         first = [list(n0)]
-        n = [self.lane(n0[i] + d1[i]) for i in range(LANES)]
-        d = [self.widen(d1[i]) if self.form is Form.DIFFERENCE else n0[i] for i in range(LANES)]
+        n = [self.lane(n0[i] + d1[i]) for i in range(len(n0))]
+        d = [self.widen(d1[i]) if self.form is Form.DIFFERENCE else n0[i] for i in range(len(n0))]
         for t in range(1, 2 * p):
             first.append(n)
             if t < 2 * p - 1:
@@ -198,7 +207,7 @@ class ArcLogic:
         for j in range(p):
             if self.form is Form.DIFFERENCE:
                 phase.append([self.widen(self.lane(first[p + j][i] - first[j][i]))
-                              for i in range(LANES)])
+                              for i in range(len(n0))])
             else:
                 phase.append(first[j])
         return first, phase

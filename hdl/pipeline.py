@@ -9,6 +9,7 @@ from arcshade.model.config import PipelineConfig
 
 from .records import pixel_layout, span_start_layout
 from .row_unit import RowUnit
+from .shading_unit import ShadingUnit
 from .span_recurrence import SpanRecurrence
 from .timed_queue import TimedQueue
 from .triangle_setup import assign, setup_layout, triangle_layout, triangle_setup
@@ -56,7 +57,9 @@ class TriangleSetup(wiring.Component):
 
 class Pipeline(wiring.Component):
     """Triangle setup, row unit and span unit, joined by timed queues, with
-    the schedule of :func:`arcshade.model.cycles.cycle_model`.
+    the schedule of :func:`arcshade.model.cycles.cycle_model`; when
+    ``cfg.effects`` shade, the shading unit after the span unit. The span
+    unit steps only the effects' lanes.
 
     Parameters
     ----------
@@ -96,5 +99,10 @@ class Pipeline(wiring.Component):
         wiring.connect(m, sq.o, rows.i)
         wiring.connect(m, rows.o, rq.i)
         wiring.connect(m, rq.o, spans.i)
-        wiring.connect(m, spans.o, wiring.flipped(self.o))
+        if cfg.effects.shade:
+            m.submodules.shading = shading = ShadingUnit(cfg)
+            wiring.connect(m, spans.o, shading.i)
+            wiring.connect(m, shading.o, wiring.flipped(self.o))
+        else:
+            wiring.connect(m, spans.o, wiring.flipped(self.o))
         return m

@@ -10,6 +10,7 @@ import numpy as np
 from amaranth.hdl import Shape, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import COORD_INT_BITS, Form, PipelineConfig
+from arcshade.model.effects import INTENSITY_BITS
 from arcshade.model.fixed import FixedFormat
 
 from .fixed import fixed_shape
@@ -21,6 +22,8 @@ __all__ = [
     "state_format",
     "diff_format",
     "lanes_of",
+    "span_lanes",
+    "lane_pixel_layout",
     "span_start_layout",
     "pixel_layout",
     "pack",
@@ -50,8 +53,14 @@ def diff_format(cfg: PipelineConfig) -> FixedFormat:
     return FixedFormat(True, 2, f.state_frac + f.diff_guard_bits)
 
 
-def lanes_of(fmt: FixedFormat) -> data.ArrayLayout:
-    return data.ArrayLayout(fixed_shape(fmt), LANES)
+def lanes_of(fmt: FixedFormat, count: int = LANES) -> data.ArrayLayout:
+    return data.ArrayLayout(fixed_shape(fmt), count)
+
+
+def span_lanes(cfg: PipelineConfig) -> int:
+    """Lanes the span unit steps: the normal's three components or the
+    effects' dot products (:mod:`arcshade.model.effects`)."""
+    return cfg.effects.lane_count
 
 
 def coef_layout(cfg: PipelineConfig) -> data.StructLayout:
@@ -71,7 +80,7 @@ def span_start_layout(cfg: PipelineConfig) -> data.StructLayout:
     x : the first covered pixel (``lo``; may be left of the screen)
     steps : pixels to step (``> 0``); hidden : of those, how many are off
         screen to the left (stepped, not output)
-    init : ``N(0) .. N(2p-1)``, state words
+    init : ``N(0) .. N(2p-1)``, state words, one per lane
     phase : per phase ``j`` the difference ``N(p+j) - N(j)`` (``D`` format)
         or, for the direct form, ``N(j)``
     coef : the phases' coefficient ``k_p`` (or ``2 cos(p phi)``)
@@ -85,21 +94,31 @@ def span_start_layout(cfg: PipelineConfig) -> data.StructLayout:
         "x": signed(PIXEL_BITS),
         "steps": unsigned(PIXEL_BITS),
         "hidden": unsigned(PIXEL_BITS),
-        "init": data.ArrayLayout(lanes_of(st), 2 * p),
-        "phase": data.ArrayLayout(lanes_of(ph), p),
+        "init": data.ArrayLayout(lanes_of(st, span_lanes(cfg)), 2 * p),
+        "phase": data.ArrayLayout(lanes_of(ph, span_lanes(cfg)), p),
         "coef": coef_layout(cfg),
     })
 
 
-def pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
-    """A pixel record: triangle, position and the output normal
-    ``sfix(1, normal_frac)`` per lane."""
+def lane_pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """What the span unit outputs per pixel: triangle, position and each
+    lane rounded to ``sfix(1, normal_frac)``."""
     return data.StructLayout({
         "tri": unsigned(TRI_BITS),
         "x": signed(PIXEL_BITS),
         "y": signed(PIXEL_BITS),
-        "normal": lanes_of(cfg.formats.normal),
+        "lanes": lanes_of(cfg.formats.normal, span_lanes(cfg)),
     })
+
+
+def pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """A pixel record at the pipeline's output: :func:`lane_pixel_layout`,
+    and when the effects shade, the 8-bit ``intensity`` (the lanes stay in
+    the record so that co-simulation checks them bit for bit as well)."""
+    fields = dict(lane_pixel_layout(cfg).members)
+    if cfg.effects.shade:
+        fields["intensity"] = unsigned(INTENSITY_BITS)
+    return data.StructLayout(fields)
 
 
 def _width(shape) -> int:
@@ -138,7 +157,7 @@ def unpack(shape, word: int):
 
 def leaves(shape, offset: int = 0, name: str = ""):
     """The scalar fields of ``shape`` as ``(name, offset, width, signed)``,
-    nested names joined with dots (``normal.0``), in bit order."""
+    nested names joined with dots (``lanes.0``), in bit order."""
     if isinstance(shape, data.StructLayout):
         for key, field in shape:
             yield from leaves(field.shape, offset + field.offset, f"{name}{key}.")

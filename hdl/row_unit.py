@@ -7,6 +7,7 @@ from amaranth.hdl import Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
+from arcshade.model.effects import LaneMode
 
 from .arc import ArcLogic
 from .records import LANES, diff_format, span_start_layout, state_format
@@ -273,6 +274,9 @@ class RowLogic(wiring.Component):
             k = al.arc_coefficient(al.chord_x(n_left, n_right), inv.minimum_one())
             d_s = al.short_offset(d_l, inv)
         n0, d1 = al.arc_start(n_left, n_right, d_s, k, c=c_row)
+        if cfg.effects.lanes is LaneMode.DOTS:  # the span steps N.V, not N
+            words = cfg.effects.lane_words(f.normal).tolist()
+            n0, d1 = al.project(n0, words), al.project(d1, words)
         c1, cp = al.recurrence_coefficients(k)
         init, phase = al.prologue(n0, d1, c1)
         record = {

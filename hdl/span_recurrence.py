@@ -10,7 +10,14 @@ from arcshade.model.fixed import Overflow
 
 from .arc import ArcLogic
 from .fixed import fit, shift_round
-from .records import LANES, PIXEL_BITS, lanes_of, pixel_layout, span_start_layout, state_format
+from .records import (
+    PIXEL_BITS,
+    lane_pixel_layout,
+    lanes_of,
+    span_lanes,
+    span_start_layout,
+    state_format,
+)
 
 __all__ = ["SpanRecurrence"]
 
@@ -39,8 +46,8 @@ class SpanRecurrence(wiring.Component):
     -------
     i : ``In(stream.Signature(span_start_layout(cfg)))``
         Span starts from the row unit.
-    o : ``Out(stream.Signature(pixel_layout(cfg)))``
-        Pixel records, in stream order.
+    o : ``Out(stream.Signature(lane_pixel_layout(cfg)))``
+        Pixel records (each lane rounded to the normal format), in stream order.
     """
 
     def __init__(self, cfg: PipelineConfig):
@@ -49,7 +56,7 @@ class SpanRecurrence(wiring.Component):
         self.cfg = cfg
         super().__init__({
             "i": In(stream.Signature(span_start_layout(cfg))),
-            "o": Out(stream.Signature(pixel_layout(cfg))),
+            "o": Out(stream.Signature(lane_pixel_layout(cfg))),
         })
 
     def elaborate(self, platform):
@@ -61,7 +68,8 @@ class SpanRecurrence(wiring.Component):
         lat = cfg.timing.pixel_latency
         st = state_format(cfg)
         start_layout = span_start_layout(cfg)
-        pix = pixel_layout(cfg)
+        pix = lane_pixel_layout(cfg)
+        lanes = span_lanes(cfg)
 
         # -- output pipeline: `lat` stages; everything holds when it is full
         valid = [Signal(name=f"out_valid_{k}") for k in range(lat)]
@@ -86,7 +94,7 @@ class SpanRecurrence(wiring.Component):
         ]
 
         # -- the loop: n, d hold step t (d: the phase's difference, or N(t-p))
-        n = Signal(lanes_of(st))
+        n = Signal(lanes_of(st, lanes))
         d = Signal(start_layout["phase"].shape.elem_shape)
         coef = cur.coef
         al = ArcLogic(m, cfg)
@@ -103,10 +111,10 @@ class SpanRecurrence(wiring.Component):
             width = [len(n[0]) + len(factor) + 1, len(d[0]) + 2, len(d[0]) + 2]
             stages = []
             for s in range(p - 1):
-                sn = Signal(lanes_of(st), name=f"loop_n_{s}")
+                sn = Signal(lanes_of(st, lanes), name=f"loop_n_{s}")
                 sd = Signal(d.shape(), name=f"loop_d_{s}")
                 sv = [Signal(signed(width[min(s, 2)]), name=f"loop_v_{s}_{k}")
-                      for k in range(LANES)]
+                      for k in range(lanes)]
                 stages.append((sn, sd, sv))
             kinds = ["product", "scaled", "difference"][: p - 1] + ["delay"] * max(0, p - 4)
             with m.If(advance):
@@ -121,7 +129,7 @@ class SpanRecurrence(wiring.Component):
                         new = al.difference(ad, av)
                     else:
                         new = av
-                    m.d.sync += [bn.eq(an), bd.eq(ad)] + [bv[k].eq(new[k]) for k in range(LANES)]
+                    m.d.sync += [bn.eq(an), bd.eq(ad)] + [bv[k].eq(new[k]) for k in range(lanes)]
             ln, ld, lv = stages[-1]
             last_kind = kinds[p - 2]
             if last_kind == "product":
@@ -139,8 +147,8 @@ class SpanRecurrence(wiring.Component):
                 out[0].y.eq(cur.y),
                 out[0].x.eq(cur.x + t),
             ]
-            for k in range(LANES):
-                m.d.sync += out[0].normal[k].eq(
+            for k in range(lanes):
+                m.d.sync += out[0].lanes[k].eq(
                     fit(shift_round(n[k], f.guard_bits, rnd), f.normal, Overflow.SATURATE))
             for a in range(1, lat):
                 m.d.sync += [valid[a].eq(valid[a - 1]), out[a].eq(out[a - 1])]
@@ -157,8 +165,8 @@ class SpanRecurrence(wiring.Component):
                             if j >= p:
                                 m.d.sync += d.eq(cur.phase[j - p])
                     with m.Default():
-                        m.d.sync += [n[k].eq(nxt_n[k]) for k in range(LANES)]
-                        m.d.sync += [d[k].eq(nxt_d[k]) for k in range(LANES)]
+                        m.d.sync += [n[k].eq(nxt_n[k]) for k in range(lanes)]
+                        m.d.sync += [d[k].eq(nxt_d[k]) for k in range(lanes)]
             with m.Elif(last):
                 m.d.sync += busy.eq(0)
         return m

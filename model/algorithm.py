@@ -61,6 +61,11 @@ class FloatArith:
     def x_to_float(x):
         return x
 
+    @staticmethod
+    def project(v, effects):
+        """``(A, 3)`` onto the lanes' directions: ``(A, L)``."""
+        return v @ effects.lane_vectors.T
+
     # -- lengths and offsets ------------------------------------------------
     @staticmethod
     def short_offset(d, inv):

@@ -15,6 +15,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .effects import Effects
 from .errors import InputError, read_input, shown, shown_key
 from .fixed import FixedFormat, Rounding, WidthError, check_width
 
@@ -173,6 +174,8 @@ class PipelineConfig:
     formats: Formats = field(default_factory=Formats)
     method: Method = field(default_factory=Method)
     timing: Timing = field(default_factory=Timing)
+    #: the lanes and shading units (``arcshade run`` derives them from the scene)
+    effects: Effects = field(default_factory=Effects)
 
     def __post_init__(self):
         self.validate()
@@ -248,13 +251,20 @@ class PipelineConfig:
         """A copy with fields replaced: ``cfg.replace(formats={'guard_bits': 4})``."""
         new = {}
         for name, changes in sections.items():
-            new[name] = dataclasses.replace(getattr(self, name), **changes)
+            if isinstance(changes, Effects):
+                new[name] = changes
+            else:
+                new[name] = dataclasses.replace(getattr(self, name), **changes)
         return dataclasses.replace(self, **new)
 
     def to_dict(self) -> dict:
         out = {}
         for sec in dataclasses.fields(self):
             obj = getattr(self, sec.name)
+            if isinstance(obj, Effects):
+                if obj != Effects():  # the default is left out: configs stay as they were
+                    out[sec.name] = obj.to_dict()
+                continue
             out[sec.name] = {
                 f.name: (v.value if isinstance(v, enum.Enum) else v)
                 for f in dataclasses.fields(obj)
@@ -265,7 +275,7 @@ class PipelineConfig:
     @classmethod
     def from_dict(cls, data: dict, where: str = "config") -> PipelineConfig:
         sections = {}
-        kinds = {"formats": Formats, "method": Method, "timing": Timing}
+        kinds = {"formats": Formats, "method": Method, "timing": Timing, "effects": Effects}
         for name, value in data.items():
             if name not in kinds:
                 raise ConfigError(
@@ -274,6 +284,12 @@ class PipelineConfig:
                 )
             if not isinstance(value, dict):
                 raise ConfigError(f"{where}: [{name}] must be a table")
+            if name == "effects":
+                try:
+                    sections[name] = Effects.from_dict(value, f"{where}: effects")
+                except InputError as e:
+                    raise ConfigError(str(e)) from None
+                continue
             sections[name] = _section(kinds[name], value, f"{where}: {name}")
         try:
             return cls(**sections)

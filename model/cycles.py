@@ -18,7 +18,8 @@ and the model replays their hand-offs with ``o.ready`` held high:
 * **span unit** -- pops a row when its start values are ready and the
   previous span has finished, and steps one pixel per cycle from the first
   covered pixel (pixels off screen to the left are stepped, not output) to
-  the last visible one. A pixel leaves ``pixel_latency`` cycles after its step.
+  the last visible one. A pixel leaves ``pixel_latency`` cycles after its step
+  (plus the shading unit's pipeline, when the effects shade).
 
 A row's queue entry is freed when the span unit pops it. The first triangle
 is accepted at cycle 0; the count is the cycle after the last output pixel
@@ -75,11 +76,13 @@ class CycleReport:
         }
 
 
-def cycle_model(frame: Frame, timing: Timing) -> CycleReport:
-    """Replay the RTL's schedule for ``frame``'s triangle stream."""
+def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleReport:
+    """Replay the RTL's schedule for ``frame``'s triangle stream;
+    ``shade_latency`` is the shading unit's (``cfg.effects.shade_latency``),
+    which every pixel spends after the span unit's ``pixel_latency``."""
     ls, si, sq = timing.setup_cycles, timing.setup_interval, timing.setup_queue
     ir, lr = timing.row_interval, timing.row_latency
-    depth, lp = timing.row_fifo, timing.pixel_latency
+    depth, lp = timing.row_fifo, timing.pixel_latency + shade_latency
     r = frame.raster
     steps = frame.steps.tolist()
     nrows = r.rows_per_tri.tolist()

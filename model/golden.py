@@ -12,7 +12,12 @@ Words (``Fs = state_frac``, ``Fn = normal_frac``, ``P = offset_frac``):
   ``coef_bits`` mantissas;
 * offsets ``d`` and span lengths: unsigned, ``P`` fraction bits;
 * output normals: ``sfix(1, Fn)``, the state rounded by ``guard_bits`` and
-  saturated.
+  saturated;
+* dot-product lanes (:mod:`arcshade.model.effects`): a span's first normal
+  and step projected onto each lane's direction (``sfix(1, Fn)`` words),
+  three exact products and one rounding to ``Fs``; then stepped and output
+  like a normal component;
+* intensities: the shading unit of :func:`arcshade.model.effects.shade_words`.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import OFFSET_RECIP_BITS, Form, Method, PipelineConfig, SetupFormula
+from .effects import Effects, LaneMode, shade_words
 from .fixed import Overflow, Scaled, shift_round
 from .geometry import Frame
 from .pipeline import Interpolated, interpolate
@@ -72,6 +78,11 @@ class FixedArith:
 
     def x_to_float(self, x):
         return x / float(self.one_s)
+
+    def project(self, v, effects: Effects):
+        """``(A, 3)`` state words onto the lanes: ``(A, L)``."""
+        w = effects.lane_words(self.cfg.formats.normal)
+        return shift_round(v @ w.T, self.cfg.formats.normal_frac, self.rnd)
 
     def scaled(self, v, scale):
         return Scaled.from_int(v, scale, self.bits)
@@ -181,26 +192,36 @@ class FixedArith:
 class GoldenResult:
     """The golden model's output for a frame.
 
-    raw : (P, 3) int64 output words ``sfix(1, normal_frac)``, stream order
-    state : (P, 3) int64 the span state before output rounding (``state_frac``)
+    raw : (P, L) int64 output words ``sfix(1, normal_frac)``, stream order:
+        the normal's three components, or the effects' dot-product lanes
+    state : (P, L) int64 the span state before output rounding (``state_frac``)
     saturated : number of output words that saturated
     interp : the :class:`~arcshade.model.pipeline.Interpolated` record
+    intensity : (P,) int64 the shading unit's 8-bit output, or ``None``
+        when the configuration's effects do not shade
     """
 
     raw: np.ndarray
     state: np.ndarray
     saturated: int
     interp: Interpolated
+    intensity: np.ndarray | None = None
 
     def normals(self, cfg: PipelineConfig) -> np.ndarray:
+        if cfg.effects.lanes is not LaneMode.NORMAL:
+            raise ValueError("a run of dot-product lanes has no normals")
         return cfg.formats.normal.to_float(self.raw)
 
 
 def golden(frame: Frame, cfg: PipelineConfig) -> GoldenResult:
-    """Run a frame through the bit-accurate pipeline."""
-    res = interpolate(frame, cfg.method, FixedArith(cfg))
+    """Run a frame through the bit-accurate pipeline, with the lanes and
+    shading units of ``cfg.effects``."""
+    fx = cfg.effects
+    lanes = fx if fx.lanes is LaneMode.DOTS else None
+    res = interpolate(frame, cfg.method, FixedArith(cfg), lanes)
     f = cfg.formats
     rounded = shift_round(res.values, f.guard_bits, f.rounding)
     sat = int(np.count_nonzero(f.normal.overflows(rounded)))
     raw = f.normal.fit(rounded, Overflow.SATURATE)
-    return GoldenResult(raw, res.values, sat, res)
+    intensity = shade_words(raw, fx, f.normal_frac, f.rounding) if fx.shade else None
+    return GoldenResult(raw, res.values, sat, res, intensity)

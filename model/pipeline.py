@@ -47,7 +47,7 @@ __all__ = ["ArcInputs", "Interpolated", "interpolate"]
 class Interpolated:
     """Result of :func:`interpolate`.
 
-    values : (P, 3) normals at the visible pixels, stream order (float64 or
+    values : (P, L) normals (or dot-product lanes) at the visible pixels, stream order (float64 or
         int64 state words, by the arith used)
     row, x, step : (P,) int64 each pixel's row, column and index along its span
     subdivide : (T,) bool triangles whose ``cos psi`` is below the threshold
@@ -79,8 +79,11 @@ class ArcInputs:
     coefp: object
 
 
-def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
-    """Run the pipeline's stages on a prepared frame with one arithmetic."""
+def interpolate(frame: Frame, method: Method, arith, lanes=None) -> Interpolated:
+    """Run the pipeline's stages on a prepared frame with one arithmetic;
+    with ``lanes`` (an :class:`~arcshade.model.effects.Effects` of
+    dot-product lanes) the span unit steps their projections instead of
+    the normal."""
     t = frame.triangles
     n = arith.normals(frame)  # (T, 3, 3)
 
@@ -124,6 +127,8 @@ def interpolate(frame: Frame, method: Method, arith) -> Interpolated:
         k_s = arith.arc_coefficient(arith.chord_x(nl, nr), arith.clamp_step(inv_m), method)
         d_s = arith.short_offset(d_l, inv_m)
     n0_s, d1_s = arith.arc_start(nl, nr, d_s, k_s, method, c=c_row)
+    if lanes is not None:  # the recurrence is linear: it steps N.V as it steps N
+        n0_s, d1_s = arith.project(n0_s, lanes), arith.project(d1_s, lanes)
     c1_s, cp_s = arith.recurrence_coefficients(k_s, method)
 
     # -- 4. span recurrence ------------------------------------------------

@@ -46,6 +46,10 @@ def _parser() -> argparse.ArgumentParser:
                      "Verilog or in Verilator, compared pixel for pixel and cycle for cycle")
     run.add_argument("--size", type=int, default=256, metavar="N",
                      help="default scene only: N x N pixels (default 256)")
+    run.add_argument("--effects", choices=["scene", "all"], default="scene",
+                     help="scene (default): simulate only the lanes and shading units the "
+                          "scene calls for; all: the full set (three normal lanes, per-pixel "
+                          "dot products, every unit, subdivision), for comparison")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress or summary")
 
     bounds = sub.add_parser("bounds", help="plot the seed paper's error bounds")
@@ -96,7 +100,7 @@ def _cmd_run(args) -> int:
         scene = default_scene(args.size)
     cfg = cfg if cfg is not None else PipelineConfig()
     progress = Progress(args.quiet)
-    res = simulate(scene, cfg, progress)
+    res = simulate(scene, cfg, progress, args.effects)
     res.front_end = front_end
     if args.sim != "golden":
         from .cosim import run_rtl
@@ -116,8 +120,8 @@ def _cmd_run(args) -> int:
             say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, about "
                 f"{res.cycles.total / 3 / 60:.0f} min (use a small --triangles file)")
         sb = cfg.formats.subpixel_bits
-        co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.scene.normals, cfg,
-                     res.gold, res.cycles, progress=say)
+        co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.scene.normals,
+                     res.cfg, res.gold, res.cycles, progress=say)
         progress.done(args.sim)
         res.sim = {"name": args.sim, "cycle_exact": co.cycle_exact}
         res.rtl = co

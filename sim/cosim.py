@@ -14,10 +14,16 @@ from arcshade.model.golden import GoldenResult
 
 from .stimulus import expected_pixels, triangle_records
 
-__all__ = ["SIMULATORS", "CosimResult", "compare", "pixel_rows", "run_rtl", "run_pysim"]
+__all__ = [
+    "SIMULATORS", "CosimResult", "compare", "fields_of", "pixel_rows", "run_rtl", "run_pysim",
+]
 
-#: fields of a pixel record, in the order of :func:`expected_pixels`
-FIELDS = ("tri", "x", "y", "n0", "n1", "n2")
+
+
+def fields_of(cfg: PipelineConfig) -> list[str]:
+    """The columns of a pixel row, in the order of :func:`expected_pixels`."""
+    names = ["tri", "x", "y", *(f"lane{k}" for k in range(cfg.effects.lane_count))]
+    return names + (["intensity"] if cfg.effects.shade else [])
 
 
 @dataclass
@@ -35,16 +41,18 @@ class CosimResult:
                 "cycle_exact": self.cycle_exact}
 
 
-def compare(want: np.ndarray, got: np.ndarray, limit: int = 5) -> dict:
-    """Pixel records ``(P, 6)`` expected vs produced: the count of rows that
-    differ (missing and extra rows included) and the first few."""
+def compare(want: np.ndarray, got: np.ndarray, limit: int = 5, fields=None) -> dict:
+    """Pixel rows (:func:`pixel_rows`) expected vs produced: the count of
+    rows that differ (missing and extra rows included) and the first few,
+    their columns named by ``fields`` (default ``col0``, ``col1``, ...)."""
+    fields = fields or [f"col{j}" for j in range(want.shape[1])]
     n = min(len(want), len(got))
     diff = np.flatnonzero((want[:n] != got[:n]).any(axis=1)) if n else np.zeros(0, int)
     count = int(diff.size) + abs(len(want) - len(got))
     first = []
     for i in diff[:limit].tolist():
-        first.append({"index": i, **{f"want_{k}": int(want[i, j]) for j, k in enumerate(FIELDS)},
-                      **{f"got_{k}": int(got[i, j]) for j, k in enumerate(FIELDS)}})
+        first.append({"index": i, **{f"want_{k}": int(want[i, j]) for j, k in enumerate(fields)},
+                      **{f"got_{k}": int(got[i, j]) for j, k in enumerate(fields)}})
     if len(got) < len(want) and len(first) < limit:
         first.append({"index": len(got), "missing": len(want) - len(got)})
     if len(got) > len(want) and len(first) < limit:
@@ -53,11 +61,13 @@ def compare(want: np.ndarray, got: np.ndarray, limit: int = 5) -> dict:
 
 
 def pixel_rows(fields: dict) -> np.ndarray:
-    """``(P, 6)`` int64 pixel rows (:data:`FIELDS`) from unpacked pixel
+    """``(P, C)`` int64 pixel rows (:func:`fields_of`) from unpacked pixel
     records (:meth:`~arcshade.sim.stream_files.Response.fields`)."""
-    cols = [fields["tri"], fields["x"], fields["y"],
-            *(fields[f"normal.{k}"] for k in range(3))]
-    return np.column_stack(cols).astype(np.int64).reshape(-1, 6)
+    lanes = sorted((k for k in fields if k.startswith("lanes.")), key=lambda k: int(k[6:]))
+    cols = [fields["tri"], fields["x"], fields["y"], *(fields[k] for k in lanes)]
+    if "intensity" in fields:
+        cols.append(fields["intensity"])
+    return np.column_stack(cols).astype(np.int64).reshape(-1, len(cols))
 
 
 #: the RTL simulators :func:`run_rtl` drives
@@ -75,15 +85,15 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
     ready : probability that the output is ready in a cycle (backpressure)
     vcd : pysim only, write a waveform
     progress : called with a line of text on long steps
-    corrupt : flip the low bit of this expected pixel's first normal lane,
-        to show that the comparison can fail
+    corrupt : flip the low bit of this expected pixel's last column (its
+        intensity, or its last lane), to show that the comparison can fail
     """
     if sim not in SIMULATORS:
         raise ValueError(f"unknown simulator {sim!r}")
     want = expected_pixels(frame, gold)
     if corrupt is not None:
         want = want.copy()
-        want[corrupt, 3] ^= 1
+        want[corrupt, -1] ^= 1
     recs = triangle_records(verts, normals, cfg)
     budget = 2 * cycles.total + 200 if ready >= 1 else int(8 * cycles.total / ready) + 200
     width, height = frame.raster.width, frame.raster.height
@@ -99,8 +109,9 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
 
         run = run_stream(Pipeline(cfg, width, height), recs, ready=ready, seed=seed,
                          expect=len(want), max_cycles=budget, vcd=vcd, progress=tick)
-        got = np.array([[o["tri"], o["x"], o["y"], *o["normal"]] for o in run.outputs],
-                       dtype=np.int64).reshape(-1, 6)
+        got = np.array([[o["tri"], o["x"], o["y"], *o["lanes"],
+                         *([o["intensity"]] if "intensity" in o else [])] for o in run.outputs],
+                       dtype=np.int64).reshape(-1, want.shape[1])
         out_cycles = np.asarray(run.out_cycles, dtype=np.int64)
         simulated = run.cycles
     else:
@@ -115,7 +126,7 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
         got = pixel_rows(resp.fields(pixel_layout(cfg)))
         out_cycles, simulated = resp.cycles, resp.total
         seconds = resp.seconds
-    mism = compare(want, got)
+    mism = compare(want, got, fields=fields_of(cfg))
     total = int(out_cycles[-1]) + 1 if out_cycles.size else simulated
     exact = (ready >= 1 and out_cycles.size == cycles.pixel_cycle.size
              and bool(np.array_equal(out_cycles, cycles.pixel_cycle)))

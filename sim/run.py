@@ -19,9 +19,9 @@ from arcshade.model.algorithm import float_method
 from arcshade.model.budget import Budget, error_budget
 from arcshade.model.config import PipelineConfig
 from arcshade.model.cycles import CycleReport, cycle_model
+from arcshade.model.effects import Effects, LaneMode, all_effects, scene_effects, shade_float
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import GoldenResult, golden
-from arcshade.model.scene_file import Material
 from arcshade.model.scenes import ScreenTriangles
 from arcshade.model.subdivide import subdivide
 from arcshade.model.visibility import visible
@@ -70,6 +70,14 @@ class RunResult:
     rtl: object = None  # a CosimResult, when an RTL simulator ran
     front_end: dict | None = None  # triangle counts, for a scene file
     subdivision: dict = field(default_factory=dict)  # what subdivide() did
+    effects: dict = field(default_factory=dict)  # what was simulated, what skipped
+    gold_normals: GoldenResult | None = None  # the normal lanes, when gold steps dot lanes
+
+    @property
+    def normal_words(self) -> np.ndarray:
+        """(P, 3) int64 the normal lanes' output words (of the analysis run
+        when the simulated pipeline steps dot-product lanes)."""
+        return (self.gold_normals or self.gold).raw
 
     @functools.cached_property
     def visible(self) -> np.ndarray:
@@ -89,6 +97,7 @@ class RunResult:
             "pixels": int(self.gold.raw.shape[0]),
             "pixels_visible": int(np.count_nonzero(self.visible)),
             "rows": int(f.raster.tri.size),
+            "effects": self.effects,
             "subdivision": self.subdivision,
             "subdivision_flagged": int(np.count_nonzero(self.gold.interp.subdivide)),
             "saturated_outputs": self.gold.saturated,
@@ -102,41 +111,85 @@ class RunResult:
         }
 
 
-def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress) -> RunResult:
-    """Adaptive subdivision, then the golden model, float64 algorithm,
-    references, budget and cycle model."""
+#: ``arcshade run --effects``: derive them from the scene, or force the full set
+EFFECT_CHOICES = ("scene", "all")
+
+
+def effects_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene") -> Effects:
+    """The effects a run elaborates: a configuration's own ``[effects]``
+    table when it has one, else derived from ``scene`` (``which="scene"``)
+    or the full set (``"all"``)."""
+    if cfg.effects != Effects():
+        return cfg.effects
+    return all_effects(scene) if which == "all" else scene_effects(scene)
+
+
+def _effects_report(fx: Effects, full: Effects, split: dict, forced: bool) -> dict:
+    """``effects`` of ``report.json``: what the run simulated and what it
+    skipped, against the full set ``full``."""
+    simulated, skipped = [], []
+    lanes = (f"{fx.lane_count} lane{'s' if fx.lane_count > 1 else ''} "
+             f"({', '.join(fx.lane_names)})")
+    simulated.append(f"lanes: {', '.join(fx.lane_names)}")
+    if fx.lanes is LaneMode.DOTS:
+        skipped.append(f"normal lanes: {3 - fx.lane_count} of 3 (the lanes step N.V directly)")
+    if fx.shade and fx.lanes is LaneMode.NORMAL and fx.terms:
+        simulated.append("per-pixel dot products")
+    elif full.shade and full.lanes is LaneMode.NORMAL and full.terms:
+        skipped.append("per-pixel dot products")
+    for unit in ("ambient", "diffuse", "specular"):
+        (simulated if unit in fx.units else skipped).append(f"{unit} shading")
+    needed = split.get("flagged", 0) > 0
+    (simulated if needed or forced else skipped).append("subdivision")
+    return {"mode": "all" if forced else "scene", "simulated": simulated, "skipped": skipped,
+            "summary": lanes, **fx.describe(),
+            "budget_lanes": "normal" if fx.lanes is LaneMode.NORMAL else
+            "normal (an analysis run beside the simulated lanes)"}
+
+
+def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
+             effects: str = "scene") -> RunResult:
+    """Adaptive subdivision, then the golden model with the scene's effects
+    (``effects``: one of :data:`EFFECT_CHOICES`), the float64 algorithm,
+    references, budget and cycle model.
+
+    The error budget is in degrees of the normal, so when the effects step
+    dot-product lanes the golden model also runs the three normal lanes for
+    it (an analysis beside the simulated pipeline, timed on its own)."""
+    fx = effects_for(scene, cfg, effects)
+    cfg = cfg.replace(effects=fx)
     scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
     sb = cfg.formats.subpixel_bits
     frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width, scene.height, sb)
     progress.done("raster")
     gold = golden(frame, cfg)
     progress.done("golden")
+    if fx.lanes is LaneMode.NORMAL:
+        gold_n, cfg_n = gold, cfg
+    else:
+        cfg_n = cfg.replace(effects=Effects())
+        gold_n = golden(frame, cfg_n)
+        progress.done("normals")
     algo = float_method(frame, cfg.method)
     progress.done("float")
-    budget = error_budget(frame, cfg, gold, algo)
+    budget = error_budget(frame, cfg_n, gold_n, algo)
     progress.done("budget")
-    cycles = cycle_model(frame, cfg.timing)
+    cycles = cycle_model(frame, cfg.timing, fx.shade_latency)
     progress.done("cycles")
+    report = _effects_report(fx, effects_for(scene, PipelineConfig(), "all"), split,
+                             effects == "all")
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,
-                     subdivision=split)
+                     subdivision=split, effects=report,
+                     gold_normals=None if gold_n is gold else gold_n)
 
 
-def _shade(normals, scene: ScreenTriangles):
-    """Float preview shading of ``(P, 3)`` normals: ambient, Lambert diffuse and
-    Blinn specular per light (the viewer along +z), 8-bit ``(P,)``; a scene
-    without lights shows its normals as colours, ``(P, 3)``."""
-    mat = scene.material if scene.material is not None else Material()
-    n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-    if len(scene.lights) == 0:
+def _shade(normals, res: RunResult):
+    """Float shading of ``(P, 3)`` normals by the run's shading terms, 8-bit
+    ``(P,)``; a run without shading shows its normals as colours, ``(P, 3)``."""
+    if not res.cfg.effects.shade:
+        n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         return np.clip(np.floor(127.5 * (n + 1.0) + 0.5), 0, 255)
-    i = np.full(len(n), mat.ambient)
-    for light, strength in zip(scene.lights, scene.intensities, strict=True):
-        i += strength * mat.diffuse * np.maximum(n @ light, 0.0)
-        if mat.specular > 0:
-            h = light + np.array([0.0, 0.0, 1.0])
-            h = h / np.linalg.norm(h)
-            i += strength * mat.specular * np.maximum(n @ h, 0.0) ** mat.shininess
-    return np.clip(np.floor(255.0 * i + 0.5), 0, 255)
+    return shade_float(normals, res.cfg.effects)
 
 
 def _image(frame: Frame, row, x, values, fill=0.0):
@@ -152,8 +205,10 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
     row, x = res.gold.interp.row, res.gold.interp.x
     vis = res.visible
     vr, vx = row[vis], x[vis]
-    shaded = _image(f, vr, vx, _shade(b.fixed[vis], res.scene))
-    reference = _image(f, vr, vx, _shade(b.reference[vis], res.scene))
+    # the pipeline's own intensities when it shades; else its normals as colours
+    own = res.gold.intensity[vis] if res.gold.intensity is not None else _shade(b.fixed[vis], res)
+    shaded = _image(f, vr, vx, own)
+    reference = _image(f, vr, vx, _shade(b.reference[vis], res))
     covered = _image(f, vr, vx, np.ones(vr.size)) > 0
     with staged_output(out_dir) as stage:
         write_image(stage / "shaded.png", shaded)
@@ -171,7 +226,10 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
             x=x.astype(np.int32),
             y=f.raster.y[row].astype(np.int32),
             tri=f.raster.tri[row].astype(np.int32),
-            raw=res.gold.raw.astype(np.int32),
+            raw=res.normal_words.astype(np.int32),
+            lanes=res.gold.raw.astype(np.int32),
+            **({"intensity": res.gold.intensity.astype(np.uint8)}
+               if res.gold.intensity is not None else {}),
             normal=b.fixed,
             algorithm=b.algorithm,
             reference=b.reference,
@@ -208,6 +266,9 @@ def summary_lines(report: dict) -> list[str]:
         f"scene {report['scene']['name']}: {report['triangles']} triangles, "
         f"{report['pixels']} pixels, {report['rows']} rows",
         f"cycles {c['total']} ({c['per_pixel']} per pixel), sim {report['sim']['name']}",
+        *([f"effects {report['effects']['summary']}; "
+           f"units {', '.join(report['effects']['units']) or 'none'}"]
+          if report.get("effects") else []),
         f"approximation  {stat('approximation')}",
         *(f"  {k:<14} {stat_c}" for k, stat_c in (
             (k, f"max {comp[k]['max_deg']:.4f}  mean {comp[k]['mean_deg']:.5f} deg")

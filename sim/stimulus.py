@@ -49,11 +49,15 @@ def span_starts(frame: Frame, cfg: PipelineConfig, gold: GoldenResult) -> list[d
 
 
 def expected_pixels(frame: Frame, gold: GoldenResult) -> np.ndarray:
-    """``(P, 6)`` int64 rows ``tri, x, y, n0, n1, n2``: the pixel records
-    the RTL must produce, in order."""
+    """``(P, 3 + L [+ 1])`` int64 rows ``tri, x, y``, the ``L`` lane words
+    and, when the run shades, the intensity: the pixel records the RTL must
+    produce, in order (the columns of :func:`arcshade.sim.cosim.pixel_rows`)."""
     r = frame.raster
     row, x = gold.interp.row, gold.interp.x
-    return np.column_stack([r.tri[row], x, r.y[row], gold.raw])
+    cols = [r.tri[row], x, r.y[row], gold.raw]
+    if gold.intensity is not None:
+        cols.append(gold.intensity)
+    return np.column_stack(cols).astype(np.int64)
 
 
 def triangle_records(verts, normals, cfg: PipelineConfig) -> list[dict]:

@@ -22,7 +22,7 @@ def check(cfg, scene, tmp_path, ready=1.0):
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, sb)
     gold = golden(frame, cfg)
-    cyc = cycle_model(frame, cfg.timing)
+    cyc = cycle_model(frame, cfg.timing, cfg.effects.shade_latency)
     res = run_pysim(frame, verts, scene.normals, cfg, gold, cyc, ready=ready, seed=3)
     if not res.bit_exact or (ready >= 1 and not res.cycle_exact):
         vcd = tmp_path / "pipeline.vcd"
@@ -86,3 +86,31 @@ def test_setup_flags_the_triangles_the_model_flags():
     got = evaluate(build, {"rec": rec}, [{"rec": w} for w in words])
     assert got == want.astype(int).tolist()
     assert 0 < want.sum() < want.size
+
+
+#: shading effects on the hard-case stream: one diffuse lane; two lanes
+#: (diffuse and specular, shininess 5 = 0b101: a squaring stage that does
+#: not multiply); normal lanes with per-pixel dot products and every unit
+def _effects(kind):
+    from arcshade.model.effects import Effects, Term
+
+    light = np.array([0.3, -0.4, 0.866])
+    light = tuple((light / np.linalg.norm(light)).tolist())
+    half = np.array(light) + [0.0, 0.0, 1.0]
+    half = tuple((half / np.linalg.norm(half)).tolist())
+    diffuse = Term("diffuse", 0, light, 0.8, 1)
+    specular = Term("specular", 0, half, 0.5, 5)
+    return {
+        "one-lane": Effects(True, "dots", 0.1, (diffuse,)),
+        "two-lanes": Effects(True, "dots", 0.05, (diffuse, specular)),
+        "normal-lanes": Effects(True, "normal", 0.1, (diffuse, specular)),
+    }[kind]
+
+
+@pytest.mark.parametrize("kind", ["one-lane", "two-lanes", "normal-lanes"])
+def test_pipeline_with_shading_bit_and_cycle_exact(kind, tmp_path):
+    """Lanes and intensities both equal the golden model's, pixel for pixel,
+    and the shading unit's latency is in the cycle model."""
+    cfg = PipelineConfig().replace(effects=_effects(kind), method={"lookahead": 2})
+    frame, res = check(cfg, stream(64, 28, False, seed=5, count=4), tmp_path)
+    assert res.cycles_model == cycle_model(frame, cfg.timing).total + cfg.effects.shade_latency

@@ -40,7 +40,7 @@ def prepared(name, seed=1, count=6, cases=None):
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, WIDTH, HEIGHT, sb)
     gold = golden(frame, cfg)
-    return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing)
+    return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing, cfg.effects.shade_latency)
 
 
 # Icarus evaluates this design at about one cycle per second in the default

@@ -26,7 +26,7 @@ def check(cfg, frame, tmp_path, ready=1.0, seed=0):
     dut = SpanRecurrence(cfg)
     vcd = tmp_path / "span_recurrence.vcd"
     run = run_stream(dut, recs, ready=ready, seed=seed, expect=len(want))
-    got = np.array([[o["tri"], o["x"], o["y"], *o["normal"]] for o in run.outputs]).reshape(-1, 6)
+    got = np.array([[o["tri"], o["x"], o["y"], *o["lanes"]] for o in run.outputs]).reshape(-1, 6)
     if got.shape != want.shape or not np.array_equal(got, want):
         run_stream(SpanRecurrence(cfg), recs, ready=ready, seed=seed, expect=len(want), vcd=vcd)
         bad = np.flatnonzero((got != want[: len(got)]).any(axis=1)) if len(got) else [0]
