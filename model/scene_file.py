@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, PipelineConfig
+from .effects import MAX_POWER
 from .errors import InputError, read_input, shown, shown_key
 from .meshes import BUILTIN, Mesh, builtin
 from .scenes import MAX_SCREEN, ScreenTriangles, check_normals
@@ -211,9 +212,12 @@ def load_scene(path: str | Path) -> Scene:
                             rd.number(f"{where}.intensity", lt.get("intensity", 1.0), 0.0, 1e6)))
 
     mt = rd.table(data, "material", set(Material.__dataclass_fields__))
-    mat = Material(**{k: rd.number(f"material.{k}", mt.get(k, getattr(Material, k)), 0.0,
-                                   1e4 if k == "shininess" else 1e3)
-                      for k in Material.__dataclass_fields__})
+    mat = Material(**{k: rd.number(f"material.{k}", mt.get(k, getattr(Material, k)), 0.0, 1e3)
+                      for k in Material.__dataclass_fields__ if k != "shininess"},
+                   # the shading unit raises by repeated squaring: whole powers
+                   shininess=float(rd.integer("material.shininess",
+                                              mt.get("shininess", int(Material.shininess)),
+                                              1, MAX_POWER)))
 
     config = None
     if "pipeline" in data:

@@ -22,7 +22,7 @@ from arcshade.model.errors import InputError
 
 from .build_cache import cache_root, cached_dir, config_key
 
-__all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component"]
+__all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component", "word_cells"]
 
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
 #: the pipeline, or one of its blocks on its own
@@ -278,3 +278,34 @@ def summary_lines(rec: dict) -> list[str]:
                      f"{cp['from']} -> {cp['to']}")
     return lines
 
+
+
+#: the word-level pass of :func:`word_cells`: no technology mapping, so it
+#: finishes on the whole pipeline (about a minute) where ``synth_ecp5`` does not
+WORD_LEVEL = "proc; flatten; opt -fast; wreduce; opt_clean"
+
+
+def word_cells(cfg: PipelineConfig, width: int, height: int, say=None) -> dict:
+    """yosys's word-level cell count of the whole pipeline (``WORD_LEVEL``,
+    then ``stat``): ``{"cells": N, "mul": N, "by_type": {...}}``,
+    cached by configuration and screen. A measure of what a configuration
+    elaborates (multipliers, adders, registers), not of LUTs on a device."""
+    from .build_cache import cached_verilog
+
+    verilog = cached_verilog(cfg, width, height, progress=say)
+    top = "arcshade_pipeline"
+
+    def build(d: Path):
+        if say is not None:
+            say("yosys word-level cell count (about a minute)")
+        script = (f"read_verilog {verilog}; hierarchy -top {top}; {WORD_LEVEL}; "
+                  f"tee -q -o {d / 'stat.json'} stat -json")
+        _run(_tool("yosys") + ["-q", "-p", script], d, d / "yosys.log", "yosys", say)
+
+    key = config_key(cfg, width, height, word_cells=WORD_LEVEL, flow=FLOW_VERSION)
+    stat = json.loads((cached_dir("cells", key, build) / "stat.json").read_text())
+    design = stat.get("design") or next(iter(stat["modules"].values()))
+    by_type = {k: int(v) for k, v in design.get("num_cells_by_type", {}).items()}
+    return {"cells": int(design.get("num_cells", sum(by_type.values()))),
+            "mul": by_type.get("$mul", 0),
+            "by_type": by_type}

@@ -129,7 +129,10 @@ def test_cli_reports_the_rtl_comparison(sim, tmp_path):
     rep = json.loads((out / "report.json").read_text())
     assert rep["sim"] == {"name": sim, "cycle_exact": True}
     assert rep["bit_exact"] is True and rep["mismatches"]["count"] == 0
-    assert rep["cycles"]["total"] == cyc.total
+    # the run shades the stream's default light: the shading unit's stages
+    # come on top of the interpolation's cycles
+    assert rep["effects"]["shade_latency"] > 0
+    assert rep["cycles"]["total"] == cyc.total + rep["effects"]["shade_latency"]
     with np.load(out / "pixels.npz") as px:
         assert len(px["x"]) == len(expected_pixels(frame, gold))
 
