@@ -6,8 +6,10 @@ the Verilator harness, with yosys's word-level cell count of each design.
 
 Prints, per scene and for both effect sets: lanes, units, cycles, golden-model
 time (best of five), Verilator time (the harness's own run, build excluded),
-yosys cells and multipliers; then each figure's ratio all / scene, measured in
-this run. Writes the table as ``bench/effects.json`` when ``--json`` is given.
+yosys word-level cells and multipliers of the whole pipeline and of the span
+and shading units alone (the units the effects change); then each figure's
+ratio all / scene, measured in this run. ``--json FILE`` also writes the
+table there.
 Builds (Verilog, Verilator, yosys) are cached; the first run of a
 configuration pays for them (a few minutes each).
 """
@@ -64,6 +66,11 @@ def measure(scene, cfg, verts, frame, skip, say) -> dict:
 
         cells = word_cells(cfg, scene.width, scene.height, say=say)
         row["cells"], row["mul"] = cells["cells"], cells["mul"]
+        # the units the effects change: span unit and shading unit alone
+        local = [word_cells(cfg, scene.width, scene.height, b, say=say)
+                 for b in ("spans", "shading") if b == "spans" or cfg.effects.shade]
+        row["span_shade_cells"] = sum(c["cells"] for c in local)
+        row["span_shade_mul"] = sum(c["mul"] for c in local)
     return row
 
 
@@ -95,7 +102,8 @@ def main() -> int:
         table[name]["pixels"] = int(frame.steps.sum())
 
     cols = [("lanes", "{:d}"), ("cycles", "{:d}"), ("golden_s", "{:.4f}"),
-            ("verilator_s", "{:.3f}"), ("cells", "{:d}"), ("mul", "{:d}")]
+            ("verilator_s", "{:.3f}"), ("cells", "{:d}"), ("mul", "{:d}"),
+            ("span_shade_cells", "{:d}"), ("span_shade_mul", "{:d}")]
     cols = [(c, f) for c, f in cols if any(c in t["scene"] for t in table.values())]
     print("| scene | effects | units | " + " | ".join(c for c, _ in cols) + " |")
     print("|---|---|---|" + "---|" * len(cols))

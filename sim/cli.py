@@ -66,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     sy.add_argument("--speed", type=int, default=6, help="ECP5 speed grade: 6, 7 or 8 "
                     "(default 6)")
     sy.add_argument("--block", default="pipeline",
-                    help="pipeline (default), or one block: setup, rows, spans")
+                    help="pipeline (default), or one block: setup, rows, spans, shading")
     sy.add_argument("--width", type=int, default=256, help="screen width (default 256)")
     sy.add_argument("--height", type=int, default=256, help="screen height (default 256)")
     sy.add_argument("--out", metavar="DIR", type=Path, default=Path("out/synth"),

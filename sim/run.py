@@ -176,8 +176,14 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     progress.done("budget")
     cycles = cycle_model(frame, cfg.timing, fx.shade_latency)
     progress.done("cycles")
-    report = _effects_report(fx, effects_for(scene, PipelineConfig(), "all"), split,
-                             effects == "all")
+    full = effects_for(scene, PipelineConfig(), "all")
+    report = _effects_report(fx, full, split, effects == "all")
+    # against the full set: its lanes, and its cycles (the shading unit's
+    # stages differ; the cycle model replays them in milliseconds)
+    full_cycles = cycles.total if full == fx else \
+        cycle_model(frame, cfg.timing, full.shade_latency).total
+    report["vs_all"] = {"lanes": full.lane_count, "units": full.units,
+                        "cycles": full_cycles, "cycles_saved": full_cycles - cycles.total}
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,
                      subdivision=split, effects=report,
                      gold_normals=None if gold_n is gold else gold_n)

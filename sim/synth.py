@@ -26,7 +26,7 @@ __all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component", "w
 
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
 #: the pipeline, or one of its blocks on its own
-BLOCKS = ("pipeline", "setup", "rows", "spans")
+BLOCKS = ("pipeline", "setup", "rows", "spans", "shading")
 SPEEDS = (6, 7, 8)
 #: the clock constraint handed to nextpnr: above any reachable fmax, so that
 #: it optimises for speed and reports what it achieved
@@ -68,6 +68,12 @@ def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
         from arcshade.hdl.span_recurrence import SpanRecurrence
 
         return SpanRecurrence(cfg)
+    if block == "shading":
+        from arcshade.hdl.shading_unit import ShadingUnit
+
+        if not cfg.effects.shade:
+            raise InputError("--block shading: the configuration's effects do not shade")
+        return ShadingUnit(cfg)
     raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
 
 
@@ -285,24 +291,33 @@ def summary_lines(rec: dict) -> list[str]:
 WORD_LEVEL = "proc; flatten; opt -fast; wreduce; opt_clean"
 
 
-def word_cells(cfg: PipelineConfig, width: int, height: int, say=None) -> dict:
-    """yosys's word-level cell count of the whole pipeline (``WORD_LEVEL``,
-    then ``stat``): ``{"cells": N, "mul": N, "by_type": {...}}``,
-    cached by configuration and screen. A measure of what a configuration
-    elaborates (multipliers, adders, registers), not of LUTs on a device."""
+def word_cells(cfg: PipelineConfig, width: int, height: int, block: str = "pipeline",
+               say=None) -> dict:
+    """yosys's word-level cell count of ``block`` (one of :data:`BLOCKS`;
+    ``WORD_LEVEL``, then ``stat``): ``{"cells": N, "mul": N, "by_type": {...}}``,
+    cached by configuration, screen and block. A measure of what a
+    configuration elaborates (multipliers, adders, registers), not of LUTs
+    on a device."""
+    from amaranth.back import verilog as back
+
     from .build_cache import cached_verilog
 
-    verilog = cached_verilog(cfg, width, height, progress=say)
-    top = "arcshade_pipeline"
+    top = "arcshade_pipeline" if block == "pipeline" else f"arcshade_{block}"
 
     def build(d: Path):
+        if block == "pipeline":
+            source = cached_verilog(cfg, width, height, progress=say)
+        else:
+            source = d / f"{top}.v"
+            source.write_text(back.convert(block_component(cfg, width, height, block),
+                                           name=top, emit_src=False), encoding="utf-8")
         if say is not None:
-            say("yosys word-level cell count (about a minute)")
-        script = (f"read_verilog {verilog}; hierarchy -top {top}; {WORD_LEVEL}; "
+            say(f"yosys word-level cell count of {block} (up to a minute)")
+        script = (f"read_verilog {source}; hierarchy -top {top}; {WORD_LEVEL}; "
                   f"tee -q -o {d / 'stat.json'} stat -json")
         _run(_tool("yosys") + ["-q", "-p", script], d, d / "yosys.log", "yosys", say)
 
-    key = config_key(cfg, width, height, word_cells=WORD_LEVEL, flow=FLOW_VERSION)
+    key = config_key(cfg, width, height, word_cells=WORD_LEVEL, flow=FLOW_VERSION, block=block)
     stat = json.loads((cached_dir("cells", key, build) / "stat.json").read_text())
     design = stat.get("design") or next(iter(stat["modules"].values()))
     by_type = {k: int(v) for k, v in design.get("num_cells_by_type", {}).items()}

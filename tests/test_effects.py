@@ -207,3 +207,23 @@ def test_shaded_scene_bit_and_cycle_exact_in_verilator(effects, tmp_path):
     with np.load(out / "pixels.npz") as z:
         assert z["intensity"].dtype == np.uint8 and z["intensity"].max() > 200
         assert z["lanes"].shape[1] == rep["effects"]["lanes"]
+
+
+@pytest.mark.parametrize("name, effects", [("sphere", "scene"), ("sphere", "all"),
+                                           ("normals", "scene")])
+def test_the_report_says_what_was_simulated_and_skipped(name, effects, tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", str(SCENES / f"{name}.toml"), "--effects", effects, "--out", str(out),
+                 "-q"]) == 0
+    fx = json.loads((out / "report.json").read_text())["effects"]
+    assert fx["mode"] == effects
+    if name == "normals":
+        assert fx["units"] == [] and "ambient shading" in fx["skipped"]
+        assert fx["vs_all"]["cycles_saved"] == 0
+    elif effects == "scene":
+        assert fx["simulated"][0] == "lanes: N.L0" and "specular shading" in fx["skipped"]
+        # the full set's shading unit has the default shininess 16: five
+        # squaring stages against the diffuse-only unit's one
+        assert fx["vs_all"]["cycles_saved"] == 4 and fx["vs_all"]["lanes"] == 3
+    else:
+        assert fx["lanes"] == 3 and fx["skipped"] == [] and "subdivision" in fx["simulated"]
