@@ -73,6 +73,35 @@ def _parser() -> argparse.ArgumentParser:
                     help="output folder for synth.json (default: out/synth/)")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress")
 
+    sw = sub.add_parser("sweep", help="what each accuracy knob costs: errors, cycles (and "
+                        "area, fmax) per point, Pareto plots")
+    sw.add_argument("--scenes", default="sphere,vase,icosahedron",
+                    help="comma-separated scene files or example names (default "
+                         "sphere,vase,icosahedron)")
+    sw.add_argument("--grid", default="reduced", help="reduced (default; minutes) or full")
+    sw.add_argument("--config", metavar="FILE.toml", type=Path,
+                    help="the base configuration (default: the built-in one)")
+    sw.add_argument("--synth", choices=["spans"], default=None,
+                    help="also synthesise each point's span unit on the ECP5 (minutes per "
+                         "point, cached): area, fmax and time per frame")
+    sw.add_argument("--jobs", type=int, default=1, help="points in parallel processes")
+    sw.add_argument("--dask", metavar="ADDRESS", help="run the points on this Dask "
+                    "distributed scheduler instead (tcp://host:8786)")
+    sw.add_argument("--out", metavar="DIR", type=Path, default=Path("out/sweep"))
+    sw.add_argument("-q", "--quiet", action="store_true", help="no progress")
+
+    ad = sub.add_parser("advise", help="the smallest word lengths that meet an error target "
+                        "on a scene, measured")
+    ad.add_argument("scene", metavar="SCENE", help="a scene file or an example's name")
+    ad.add_argument("--max-lsb", type=float, help="largest total error, in 8-bit LSBs of a "
+                    "unit-weight diffuse term")
+    ad.add_argument("--max-deg", type=float, help="largest total error, degrees")
+    ad.add_argument("--config", metavar="FILE.toml", type=Path)
+    ad.add_argument("--synth", choices=["spans"], default=None,
+                    help="synthesise each candidate's span unit: the area and fmax saved")
+    ad.add_argument("--out", metavar="DIR", type=Path, default=Path("out/advise"))
+    ad.add_argument("-q", "--quiet", action="store_true")
+
     cfg = sub.add_parser("config", help="print the default configuration as TOML")
     cfg.set_defaults()
     return p
@@ -197,6 +226,59 @@ def _cmd_synth(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep import points, run_sweep, write_sweep
+
+    if not 1 <= args.jobs <= 256:
+        raise InputError(f"--jobs: {args.jobs} is outside [1, 256]")
+    base = PipelineConfig.load(args.config) if args.config else PipelineConfig()
+    pts = points([s for s in args.scenes.split(",") if s], args.grid, base, args.synth)
+
+    def tick(done, total, row):
+        if not args.quiet:
+            print(f"  [{done}/{total}] {row['scene']} {row['point']}: "
+                  f"{row['error_max_deg']:.4f} deg, {row['error_max_lsb']:.0f} LSB, "
+                  f"{row['cycles']} cycles", file=sys.stderr, flush=True)
+
+    rows = run_sweep(pts, args.jobs, args.dask, tick)
+    names = write_sweep(rows, args.out)
+    if not args.quiet:
+        print(f"wrote {args.out}/: {' '.join(names)}")
+    return 0
+
+
+def _cmd_advise(args) -> int:
+    from .outputs import staged_output, write_json
+    from .sweep import advise
+
+    for name in ("max_lsb", "max_deg"):
+        v = getattr(args, name)
+        if v is not None and not v > 0:
+            raise InputError(f"--{name.replace('_', '-')}: {v} must be above 0")
+    base = PipelineConfig.load(args.config) if args.config else PipelineConfig()
+
+    def tick(row):
+        if not args.quiet:
+            print(f"  normal_frac {row['normal_frac']}, guard_bits {row['guard_bits']}, "
+                  f"coef_bits {row['coef_bits']}: {row['error_max_deg']:.4f} deg, "
+                  f"{row['error_max_lsb']:.3f} LSB", file=sys.stderr, flush=True)
+
+    rec = advise(args.scene, base, max_lsb=args.max_lsb, max_deg=args.max_deg,
+                 synth=args.synth, progress=tick)
+    with staged_output(args.out) as stage:
+        write_json(stage / "advise.json", rec)
+    a, u = rec["advised"], rec["uniform"]
+    print(f"{rec['scene']}: normal_frac {a['normal_frac']}, guard_bits {a['guard_bits']}, "
+          f"coef_bits {a['coef_bits']}: {a['error_max_deg']:.4f} deg, "
+          f"{a['error_max_lsb']:.3f} LSB ({rec['points_measured']} points measured)")
+    if u is not None:
+        print(f"uniform: every word {u['normal_frac']} bits: {u['error_max_deg']:.4f} deg, "
+              f"{u['error_max_lsb']:.3f} LSB")
+    if "saved" in rec:
+        print("saved against uniform: " + ", ".join(f"{k} {v:g}" for k, v in rec["saved"].items()))
+    return 0
+
+
 def _cmd_config(args) -> int:
     from importlib.resources import files
 
@@ -211,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
         args = _parser().parse_args(["run", *(argv or sys.argv[1:])])
     try:
         commands = {"run": _cmd_run, "bounds": _cmd_bounds, "verilog": _cmd_verilog,
-                    "config": _cmd_config, "synth": _cmd_synth}
+                    "config": _cmd_config, "synth": _cmd_synth, "sweep": _cmd_sweep,
+                    "advise": _cmd_advise}
         return commands[command](args)
     except InputError as e:
         print(f"arcshade: error: {e}", file=sys.stderr)

@@ -205,17 +205,40 @@ def _image(frame: Frame, row, x, values, fill=0.0):
     return img
 
 
+def images(res: RunResult):
+    """The run's pipeline image, reference image and covered mask
+    (``(H, W)`` or ``(H, W, 3)`` float64, ``(H, W)`` bool): the pipeline's
+    own intensities when it shades, else its normals as colours; the
+    reference shades the ideal normals the same way."""
+    f, b = res.frame, res.budget
+    row, x = res.gold.interp.row, res.gold.interp.x
+    vis = res.visible
+    vr, vx = row[vis], x[vis]
+    own = res.gold.intensity[vis] if res.gold.intensity is not None else _shade(b.fixed[vis], res)
+    shaded = _image(f, vr, vx, own)
+    reference = _image(f, vr, vx, _shade(b.reference[vis], res))
+    covered = _image(f, vr, vx, np.ones(vr.size)) > 0
+    return shaded, reference, covered
+
+
+def intensity_error(shaded, reference, covered) -> dict:
+    """``error.intensity_lsb``: the images' difference in 8-bit LSBs."""
+    lsb = np.abs(shaded - reference)
+    lsb = lsb.max(axis=2) if lsb.ndim == 3 else lsb
+    return {
+        "max": float(lsb[covered].max(initial=0)),
+        "mean": float(lsb[covered].mean()) if covered.any() else 0.0,
+        "pixels_off_by_one_or_more": int(np.count_nonzero(lsb[covered] >= 1)),
+    }
+
+
 def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
     """Write every output of a run into ``out_dir`` at once; return the report."""
     f, b = res.frame, res.budget
     row, x = res.gold.interp.row, res.gold.interp.x
     vis = res.visible
     vr, vx = row[vis], x[vis]
-    # the pipeline's own intensities when it shades; else its normals as colours
-    own = res.gold.intensity[vis] if res.gold.intensity is not None else _shade(b.fixed[vis], res)
-    shaded = _image(f, vr, vx, own)
-    reference = _image(f, vr, vx, _shade(b.reference[vis], res))
-    covered = _image(f, vr, vx, np.ones(vr.size)) > 0
+    shaded, reference, covered = images(res)
     with staged_output(out_dir) as stage:
         write_image(stage / "shaded.png", shaded)
         write_image(stage / "reference.png", reference)
@@ -244,13 +267,7 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
         )
         progress.done("images")
         report = res.report()
-        lsb = np.abs(shaded - reference)
-        lsb = lsb.max(axis=2) if lsb.ndim == 3 else lsb
-        report["error"]["intensity_lsb"] = {
-            "max": float(lsb[covered].max(initial=0)),
-            "mean": float(lsb[covered].mean()) if covered.any() else 0.0,
-            "pixels_off_by_one_or_more": int(np.count_nonzero(lsb[covered] >= 1)),
-        }
+        report["error"]["intensity_lsb"] = intensity_error(shaded, reference, covered)
         if res.rtl is not None:
             report["cycles"]["total"] = res.rtl.cycles_rtl  # measured on the RTL
         report["timing_s"] = dict(progress.times)

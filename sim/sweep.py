@@ -1,0 +1,385 @@
+"""``arcshade sweep``: what each accuracy knob costs, measured point by point.
+
+A sweep varies one knob at a time around a base configuration, on each of a
+set of scenes, and measures every point with the same job as ``arcshade
+run``: the error budget (degrees of the normal, and 8-bit LSBs of the shaded
+image), the exact cycle count and, with ``--synth spans``, area and fmax of
+the span unit from the ECP5 flow (the unit that sets the clock; time per
+frame is then cycles / fmax). The knobs (:data:`KNOBS`) and their values come
+from a named grid (:data:`GRIDS`).
+
+Every point is cached by its configuration, scene and the source, so an
+interrupted sweep resumes where it stopped and a repeated one costs nothing.
+Points run in ``--jobs N`` processes, or on an existing Dask cluster
+(``--dask ADDRESS``); the same function evaluates a point everywhere, so
+results and caches are identical.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from arcshade.model.config import PipelineConfig
+from arcshade.model.errors import InputError
+
+__all__ = ["GRIDS", "KNOBS", "Point", "points", "evaluate", "run_sweep", "pareto",
+           "write_sweep", "normal_error_lsb", "advise"]
+
+#: knob -> (configuration section, key); ``subdivide_below = "none"`` turns
+#: subdivision off (``subdivide_depth = 0``)
+KNOBS = {
+    "normal_frac": ("formats", "normal_frac"),
+    "guard_bits": ("formats", "guard_bits"),
+    "coef_bits": ("formats", "coef_bits"),
+    "mode": ("method", "mode"),
+    "setup": ("method", "setup"),
+    "form": ("method", "form"),
+    "subdivide_below": ("method", "subdivide_below"),
+}
+
+#: named grids: the values each knob takes, one knob at a time around the base
+GRIDS = {
+    # a few minutes on two cores: the README's test command runs it
+    "reduced": {
+        "normal_frac": [10, 12, 15],
+        "guard_bits": [2, 8],
+        "mode": ["per-triangle", "per-scanline"],
+        "form": ["difference", "direct"],
+    },
+    "full": {
+        "normal_frac": [8, 10, 12, 13, 14, 15, 16, 18, 20],
+        "guard_bits": [0, 2, 4, 6, 8, 10, 12],
+        "coef_bits": [10, 12, 14, 16, 18, 20, 24],
+        "mode": ["per-triangle", "per-scanline"],
+        "setup": ["paper", "corrected"],
+        "form": ["difference", "direct"],
+        "subdivide_below": ["none", 0.9, 0.77, 0.5],
+    },
+}
+
+#: the scenes a sweep runs by default (``scenes/``)
+DEFAULT_SCENES = ("sphere", "vase", "icosahedron")
+
+SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"
+
+
+@dataclass(frozen=True)
+class Point:
+    """One sweep point: a scene file and the configuration's changes.
+
+    scene : path of the scene file (TOML)
+    knob, value : the knob varied and its value (``"base"``, ``None`` for the
+        base configuration itself)
+    base : the base configuration, as :meth:`PipelineConfig.to_dict`
+    synth : ``"spans"`` to synthesise the span unit, or ``None``
+    """
+
+    scene: str
+    knob: str
+    value: object
+    base: dict
+    synth: str | None = None
+
+    def config(self) -> PipelineConfig:
+        cfg = PipelineConfig.from_dict(self.base)
+        if self.knob == "base":
+            return cfg
+        section, key = KNOBS[self.knob]
+        if self.knob == "subdivide_below" and self.value == "none":
+            return cfg.replace(method={"subdivide_depth": 0})
+        return cfg.replace(**{section: {key: self.value}})
+
+    @property
+    def label(self) -> str:
+        return "base" if self.knob == "base" else f"{self.knob}={self.value}"
+
+
+def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None) -> list[Point]:
+    """The base point and one point per knob value, for every scene;
+    values equal to the base's are not repeated."""
+    if grid not in GRIDS:
+        raise InputError(f"--grid: {grid!r} is not one of {', '.join(GRIDS)}")
+    out = []
+    b = base.to_dict()
+    for scene in scenes:
+        path = _scene_path(scene)
+        out.append(Point(str(path), "base", None, b, synth))
+        for knob, values in GRIDS[grid].items():
+            section, key = KNOBS[knob]
+            for v in values:
+                if b[section][key] == v:
+                    continue
+                p = Point(str(path), knob, v, b, synth)
+                try:
+                    p.config().validate(f"--grid {grid}: {p.label}")
+                except InputError:
+                    continue  # impossible widths (a narrow state and wide guards): skipped
+                out.append(p)
+    return out
+
+
+def _scene_path(scene: str) -> Path:
+    """A scene file, or an example's name: ``scenes/NAME.toml`` in the working
+    folder, else beside the package's source."""
+    p = Path(scene)
+    if p.suffix != ".toml":
+        p = next((d / f"{scene}.toml" for d in (Path("scenes"), SCENE_DIR)
+                  if (d / f"{scene}.toml").is_file()), p)
+    if not p.is_file():
+        raise InputError(f"--scenes: {scene}: no such scene file or example scene")
+    return p.resolve()
+
+
+def _key(point: Point) -> str:
+    from .build_cache import config_key
+
+    text = Path(point.scene).read_text(encoding="utf-8")
+    return config_key(point.config(), None, None, scene=text, synth=point.synth, kind="sweep")
+
+
+def evaluate(point: Point) -> dict:
+    """Measure one point (cached): its configuration, errors and cycles,
+    and with ``synth`` the span unit's area and fmax and the frame time."""
+    from .build_cache import cached_dir
+
+    def build(d: Path):
+        (d / "point.json").write_text(json.dumps(_measure(point), indent=1) + "\n")
+
+    return json.loads((cached_dir("sweep", _key(point), build) / "point.json").read_text())
+
+
+def _measure(point: Point) -> dict:
+    from arcshade.model.scene_file import load_scene, screen_triangles
+
+    from .run import Progress, images, intensity_error, simulate
+
+    cfg = point.config()
+    sc = load_scene(point.scene)
+    scene, _ = screen_triangles(sc)
+    res = simulate(scene, cfg, Progress(quiet=True))
+    e = res.budget.summary
+    lsb = intensity_error(*images(res))
+    f, m = cfg.formats, cfg.method
+    row = {
+        "scene": Path(point.scene).stem,
+        "point": point.label,
+        "knob": point.knob,
+        "value": point.value,
+        "normal_frac": f.normal_frac, "guard_bits": f.guard_bits, "coef_bits": f.coef_bits,
+        "mode": m.mode.value, "setup": m.setup.value, "form": m.form.value,
+        "subdivide_below": "none" if m.subdivide_depth == 0 else m.subdivide_below,
+        "lanes": res.cfg.effects.lane_count,
+        "error_max_deg": e["total"]["max_deg"],
+        "error_p99_deg": e["total"]["p99_deg"],
+        "quantisation_max_deg": e["quantisation"]["max_deg"],
+        "approximation_max_deg": e["approximation"]["max_deg"],
+        # what the normal's worst error can move a unit-weight diffuse term
+        # by, in 8-bit LSBs: |dN.L| <= 2 sin(theta / 2) <= theta
+        "error_max_lsb": normal_error_lsb(e["total"]["max_deg"]),
+        "image_error_max_lsb": lsb["max"],
+        "image_error_mean_lsb": lsb["mean"],
+        "cycles": res.cycles.total,
+        "pixels": res.cycles.pixels,
+        "triangles": res.frame.triangles,
+    }
+    if point.synth:
+        from .synth import synthesise
+
+        rec = synthesise(res.cfg, scene.width, scene.height, block=point.synth)
+        row.update({"synth_block": point.synth, "lut4": rec["lut4"], "ff": rec["ff"],
+                    "mult18x18d": rec["mult18x18d"], "bram": rec["bram"],
+                    "fmax_mhz": rec["fmax_mhz"], "speed_grade": rec["device"]["speed"],
+                    "frame_us": res.cycles.total / rec["fmax_mhz"]})
+    return row
+
+
+def normal_error_lsb(deg: float) -> float:
+    """A normal error of ``deg`` degrees in 8-bit LSBs of a unit-weight
+    diffuse term: ``255 * 2 sin(theta / 2)``, the most it moves ``N.L``."""
+    return float(255.0 * 2.0 * np.sin(np.radians(deg) / 2.0))
+
+
+def run_sweep(pts: list[Point], jobs: int = 1, dask: str | None = None,
+              progress=None) -> list[dict]:
+    """Evaluate every point, in ``jobs`` processes or on the Dask cluster at
+    ``dask``; rows in the order of ``pts``. ``progress(done, total, row)``
+    is called as points finish."""
+    total = len(pts)
+    rows: list = [None] * total
+
+    def done(i, row):
+        rows[i] = row
+        if progress is not None:
+            progress(sum(r is not None for r in rows), total, row)
+
+    if dask:
+        from distributed import Client, as_completed
+
+        with Client(dask) as client:
+            futures = {client.submit(evaluate, p, pure=False): i for i, p in enumerate(pts)}
+            for fut in as_completed(futures):
+                done(futures[fut], fut.result())
+    elif jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(evaluate, p): i for i, p in enumerate(pts)}
+            for fut in as_completed(futures):
+                done(futures[fut], fut.result())
+    else:
+        for i, p in enumerate(pts):
+            done(i, evaluate(p))
+    return rows
+
+
+def pareto(cost, error) -> np.ndarray:
+    """``(K,)`` bool: the points no other point beats in both ``cost`` and
+    ``error`` (lower is better; ties do not dominate)."""
+    c, e = np.asarray(cost, float), np.asarray(error, float)
+    better = (c[None, :] <= c[:, None]) & (e[None, :] <= e[:, None])
+    strictly = (c[None, :] < c[:, None]) | (e[None, :] < e[:, None])
+    return ~(better & strictly).any(axis=1)
+
+
+def write_sweep(rows: list[dict], out: Path) -> list[str]:
+    """``sweep.csv``, ``sweep.json`` and one Pareto plot per scene into
+    ``out`` (written at once); returns the file names."""
+    from .outputs import staged_output, write_json
+
+    names = ["sweep.csv", "sweep.json"]
+    with staged_output(out) as stage:
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        with open(stage / "sweep.csv", "w", newline="", encoding="utf-8") as f:
+            w = csv.DictWriter(f, fieldnames=keys + ["pareto"])
+            w.writeheader()
+            for r, p in zip(rows, _pareto_flags(rows), strict=True):
+                w.writerow({**r, "pareto": int(p)})
+        write_json(stage / "sweep.json", {"rows": rows})
+        for scene in dict.fromkeys(r["scene"] for r in rows):
+            name = f"pareto_{scene}.png"
+            _plot(stage / name, [r for r in rows if r["scene"] == scene], scene)
+            names.append(name)
+    return names
+
+
+def _cost(r) -> float:
+    return r["frame_us"] if "frame_us" in r else float(r["cycles"])
+
+
+def _pareto_flags(rows):
+    flags = np.zeros(len(rows), dtype=bool)
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        idx = [i for i, r in enumerate(rows) if r["scene"] == scene]
+        sub = [rows[i] for i in idx]
+        flags[idx] = pareto([_cost(r) for r in sub], [r["error_max_deg"] for r in sub])
+    return flags
+
+
+def _plot(path: Path, rows: list[dict], scene: str) -> None:
+    from .outputs import _plt
+
+    plt = _plt()
+    timed = all("frame_us" in r for r in rows)
+    cost = np.array([_cost(r) for r in rows])
+    err = np.array([r["error_max_deg"] for r in rows])
+    front = pareto(cost, err)
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), dpi=100)
+    knobs = list(dict.fromkeys(r["knob"] for r in rows))
+    for k, knob in enumerate(knobs):
+        sel = np.array([r["knob"] == knob for r in rows])
+        ax.scatter(cost[sel], err[sel], s=28, label=knob, color=f"C{k % 10}", zorder=3)
+    order = np.argsort(cost[front])
+    ax.plot(cost[front][order], err[front][order], "k--", lw=1, label="Pareto front", zorder=2)
+    ax.scatter(cost[front], err[front], s=90, facecolors="none", edgecolors="k", zorder=4)
+    for r, c, e in zip(rows, cost, err, strict=True):
+        ax.annotate(r["point"], (c, e), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    ax.set_yscale("log")
+    ax.set_xlabel("time per frame (us, cycles / fmax of the span unit)" if timed
+                  else "cycles per frame")
+    ax.set_ylabel("total error, max (deg)")
+    ax.set_title(f"{scene}: error against {'time' if timed else 'cycles'} per frame", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+    plt.close(fig)
+
+
+def say(text: str) -> None:
+    print(f"  {text}", file=sys.stderr, flush=True)
+
+
+# --------------------------------------------------------------------------
+# the word-length advisor
+
+#: the widths the advisor searches, smallest first
+ADVISE_RANGES = {"normal_frac": range(6, 25), "guard_bits": range(0, 13),
+                 "coef_bits": range(10, 27)}
+
+
+def _meets(row, max_lsb, max_deg) -> bool:
+    if max_deg is not None and row["error_max_deg"] > max_deg:
+        return False
+    return max_lsb is None or row["error_max_lsb"] <= max_lsb
+
+
+def _at(scene, base: PipelineConfig, synth, **formats) -> dict:
+    cfg = base.replace(formats=formats)
+    return evaluate(Point(str(scene), "base", None, cfg.to_dict(), synth))
+
+
+def advise(scene: str, base: PipelineConfig, *, max_lsb=None, max_deg=None, synth=None,
+           progress=None) -> dict:
+    """The smallest ``normal_frac``, ``guard_bits`` and ``coef_bits`` that keep
+    ``scene``'s total error within the target, measured point by point.
+
+    Each width is searched upwards from its smallest value with the others at
+    their largest, then fixed, in the order ``normal_frac``, ``guard_bits``,
+    ``coef_bits`` (the error falls monotonically with each, measured on the
+    sweeps of ``docs/sweep.md``). The uniform design it is set against holds
+    every word to one width ``W``: ``normal_frac = coef_bits = W`` and no guard
+    bits, the smallest ``W`` that meets the same target."""
+    if max_lsb is None and max_deg is None:
+        raise InputError("advise: give --max-lsb or --max-deg")
+    path = _scene_path(scene)
+    tried = []
+
+    def measure(**widths):
+        try:
+            row = _at(path, base, synth, **widths)
+        except InputError:
+            return None  # an impossible combination (too wide for int64)
+        tried.append(row)
+        if progress is not None:
+            progress(row)
+        return row
+
+    top = {k: max(r) for k, r in ADVISE_RANGES.items()}
+    chosen = dict(top)
+    for knob in ("normal_frac", "guard_bits", "coef_bits"):
+        for v in ADVISE_RANGES[knob]:
+            row = measure(**{**chosen, knob: v})
+            if row is not None and _meets(row, max_lsb, max_deg):
+                chosen[knob] = v
+                break
+        else:
+            raise InputError(f"advise: {Path(scene).stem}: no {knob} up to {top[knob]} meets "
+                             "the target")
+    best = measure(**chosen)
+    uniform = None
+    for w in range(8, 25):
+        row = measure(normal_frac=w, guard_bits=0, coef_bits=w)
+        if row is not None and _meets(row, max_lsb, max_deg):
+            uniform = row
+            break
+    out = {"scene": Path(path).stem, "target": {"max_lsb": max_lsb, "max_deg": max_deg},
+           "advised": best, "uniform": uniform, "points_measured": len(tried)}
+    if synth and uniform is not None:
+        out["saved"] = {k: uniform[k] - best[k] for k in ("lut4", "ff", "mult18x18d")}
+        out["saved"]["fmax_mhz"] = best["fmax_mhz"] - uniform["fmax_mhz"]
+    return out

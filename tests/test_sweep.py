@@ -1,0 +1,124 @@
+"""``arcshade sweep`` and ``arcshade advise``: a reduced sweep end to end,
+its cache (an interrupted or repeated sweep measures nothing twice), the
+same rows in one process, in two and on a Dask cluster the test starts, the
+Pareto front, and the advisor's answer checked against its own measurements."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from arcshade.model.config import PipelineConfig
+from arcshade.sim import sweep
+from arcshade.sim.cli import main
+
+#: a short grid: the base and one point per knob direction
+SMALL = {"normal_frac": [10], "mode": ["per-scanline"]}
+
+
+@pytest.fixture
+def small_grid(monkeypatch):
+    monkeypatch.setitem(sweep.GRIDS, "small", SMALL)
+    return "small"
+
+
+def test_reduced_sweep_writes_its_tables_and_plots(tmp_path):
+    """The grid the README names: every point measured, the base point equal
+    to ``arcshade run`` on the same scene, one plot per scene."""
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--scenes", "sphere,icosahedron", "--grid", "reduced", "--jobs", "2",
+                 "--out", str(out), "-q"]) == 0
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    per_scene = len(sweep.points(["sphere"], "reduced", PipelineConfig()))
+    assert per_scene == 6  # the base, and the grid's values other than the base's
+    assert len(rows) == 2 * per_scene
+    with open(out / "sweep.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == len(rows) and {r["pareto"] for r in table} <= {"0", "1"}
+    for scene in ("sphere", "icosahedron"):
+        assert (out / f"pareto_{scene}.png").read_bytes()[:4] == b"\x89PNG"
+    run = tmp_path / "run"
+    scene = Path(__file__).resolve().parents[1] / "scenes" / "sphere.toml"
+    assert main(["run", str(scene), "--out", str(run), "-q"]) == 0
+    rep = json.loads((run / "report.json").read_text())
+    base = next(r for r in rows if r["scene"] == "sphere" and r["point"] == "base")
+    assert base["error_max_deg"] == rep["error"]["total"]["max_deg"]
+    assert base["cycles"] == rep["cycles"]["total"]
+    # fewer normal bits: a larger error; the cycle count does not depend on widths
+    narrow = next(r for r in rows if r["scene"] == "sphere" and r["point"] == "normal_frac=10")
+    assert narrow["error_max_deg"] > 2 * base["error_max_deg"]
+    assert narrow["cycles"] == base["cycles"]
+
+
+def test_a_repeated_sweep_measures_nothing(small_grid, tmp_path, monkeypatch):
+    assert main(["sweep", "--scenes", "sphere", "--grid", small_grid, "--out",
+                 str(tmp_path / "a"), "-q"]) == 0
+
+    def refuse(point):
+        raise AssertionError(f"{point.label} measured again")
+
+    monkeypatch.setattr(sweep, "_measure", refuse)
+    assert main(["sweep", "--scenes", "sphere", "--grid", small_grid, "--out",
+                 str(tmp_path / "b"), "-q"]) == 0
+    first, again = (tmp_path / "a" / "sweep.json"), (tmp_path / "b" / "sweep.json")
+    assert first.read_text() == again.read_text()
+
+
+def test_processes_and_a_dask_cluster_give_the_same_rows(small_grid, tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    # a fresh cache, so that every runner measures the points itself
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache-1"))
+    pts = sweep.points(["sphere"], small_grid, PipelineConfig())
+    one = sweep.run_sweep(pts, jobs=1)
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache-2"))
+    two = sweep.run_sweep(pts, jobs=2)
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache-3"))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        cluster.scale(2)
+        on_dask = sweep.run_sweep(pts, dask=cluster.scheduler_address)
+    assert one == two == on_dask
+    for name in ("cache-1", "cache-2", "cache-3"):
+        assert len(list((tmp_path / name / "sweep").glob("*/point.json"))) == len(pts)
+
+
+def test_pareto_front():
+    cost = [1, 2, 3, 2, 4]
+    error = [5, 3, 1, 4, 1]
+    # (2, 4) is beaten by (2, 3); (4, 1) by (3, 1)
+    np.testing.assert_array_equal(sweep.pareto(cost, error), [True, True, True, False, False])
+
+
+def test_the_advisor_meets_the_target_and_one_bit_less_does_not(tmp_path):
+    out = tmp_path / "adv"
+    assert main(["advise", "sphere", "--max-deg", "0.05", "--out", str(out), "-q"]) == 0
+    rec = json.loads((out / "advise.json").read_text())
+    a = rec["advised"]
+    assert a["error_max_deg"] <= 0.05
+    assert rec["uniform"]["error_max_deg"] <= 0.05
+    top = {k: max(r) for k, r in sweep.ADVISE_RANGES.items()}
+    # each width was searched with the others at their largest: one less fails
+    chosen = {}
+    for knob in ("normal_frac", "guard_bits", "coef_bits"):
+        less = {**top, **chosen, knob: a[knob] - 1}
+        if a[knob] - 1 >= min(sweep.ADVISE_RANGES[knob]):
+            row = sweep._at(sweep._scene_path("sphere"), PipelineConfig(), None, **less)
+            assert row["error_max_deg"] > 0.05, knob
+        chosen[knob] = a[knob]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["advise", "sphere"], "give --max-lsb or --max-deg"),
+    (["advise", "sphere", "--max-lsb", "-1"], "--max-lsb: -1.0 must be above 0"),
+    (["sweep", "--scenes", "nowhere"], "--scenes: nowhere: no such scene file"),
+    (["sweep", "--grid", "huge"], "--grid: 'huge' is not one of"),
+    (["sweep", "--jobs", "0"], "--jobs: 0 is outside"),
+])
+def test_bad_sweep_and_advise_arguments(argv, message, tmp_path, capsys):
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert not (tmp_path / "o").exists()
