@@ -67,6 +67,9 @@ DEFAULT_SCENES = ("sphere", "vase", "icosahedron")
 
 SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"
 
+#: bump when a point's measurement changes, to invalidate cached rows
+ROW_VERSION = 2
+
 
 @dataclass(frozen=True)
 class Point:
@@ -139,7 +142,8 @@ def _key(point: Point) -> str:
     from .build_cache import config_key
 
     text = Path(point.scene).read_text(encoding="utf-8")
-    return config_key(point.config(), None, None, scene=text, synth=point.synth, kind="sweep")
+    return config_key(point.config(), None, None, scene=text, synth=point.synth, kind="sweep",
+                      row_version=ROW_VERSION)
 
 
 def evaluate(point: Point) -> dict:
@@ -251,8 +255,9 @@ def write_sweep(rows: list[dict], out: Path) -> list[str]:
     ``out`` (written at once); returns the file names."""
     from .outputs import staged_output, write_json
 
-    names = ["sweep.csv", "sweep.json"]
+    names = ["sweep.csv", "sweep.json", "report.md"]
     with staged_output(out) as stage:
+        (stage / "report.md").write_text(report_markdown(rows), encoding="utf-8")
         keys = list(dict.fromkeys(k for r in rows for k in r))
         with open(stage / "sweep.csv", "w", newline="", encoding="utf-8") as f:
             w = csv.DictWriter(f, fieldnames=keys + ["pareto"])
@@ -265,6 +270,77 @@ def write_sweep(rows: list[dict], out: Path) -> list[str]:
             _plot(stage / name, [r for r in rows if r["scene"] == scene], scene)
             names.append(name)
     return names
+
+
+def _bits(r) -> int:
+    return int(r["normal_frac"]) + int(r["guard_bits"]) + int(r["coef_bits"])
+
+
+def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
+    """The sweep's findings, each from a row of its table: per scene the
+    points, what each knob buys and costs, the cheapest point within
+    ``max_lsb`` and per-triangle against per-scanline."""
+    timed = all("frame_us" in r for r in rows)
+    cost_name = "time per frame (us)" if timed else "word bits (normal + guard + coef)"
+
+    def cost(r):
+        return r["frame_us"] if timed else _bits(r)
+
+    cols = ["point", "error_max_deg", "error_p99_deg", "quantisation_max_deg", "error_max_lsb",
+            "cycles"] + (["lut4", "ff", "mult18x18d", "fmax_mhz", "frame_us"] if timed else [])
+    lines = ["# Sweep report", "",
+             f"{len(rows)} points. Error: the total normal error (fixed point against the "
+             "ideal equal-angle reference), its maximum over the frame, also in 8-bit LSBs of "
+             "a unit-weight diffuse term. Cost: " + cost_name + "." + (
+                 "" if timed else " Without synthesis every point takes the same cycles per "
+                 "frame (the pipeline steps one pixel per clock whatever the widths), so the "
+                 "widths' price is area and clock rate: run with --synth spans."), ""]
+    flags = _pareto_flags(rows)
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        sel = [(r, f) for r, f in zip(rows, flags, strict=True) if r["scene"] == scene]
+        lines += [f"## {scene}", "", "| " + " | ".join(cols) + " | Pareto |",
+                  "|" + "---|" * (len(cols) + 1)]
+        for r, f in sel:
+            lines.append("| " + " | ".join(_cell(r.get(c)) for c in cols)
+                         + f" | {'yes' if f else ''} |")
+        base = next((r for r, _ in sel if r["point"] == "base"), None)
+        lines.append("")
+        if base is not None:
+            for knob in dict.fromkeys(r["knob"] for r, _ in sel if r["knob"] != "base"):
+                pts = [base] + [r for r, _ in sel if r["knob"] == knob]
+                pts.sort(key=lambda r, k=knob: (isinstance(r[k], str), r[k]))
+                text = "; ".join(f"{r['point']}: {r['error_max_deg']:.4g} deg"
+                                 + (f", {r['frame_us']:.1f} us" if timed else "")
+                                 for r in pts)
+                lines.append(f"- **{knob}**: {text}.")
+        ok = [r for r, _ in sel if r["error_max_lsb"] <= max_lsb]
+        if ok:
+            best = min(ok, key=cost)
+            lines.append(f"- **Cheapest within {max_lsb} LSB**: {best['point']} "
+                         f"({cost_name} {cost(best):.4g}; {best['error_max_deg']:.4g} deg, "
+                         f"{best['error_max_lsb']:.3f} LSB).")
+        else:
+            lines.append(f"- No point keeps the error within {max_lsb} LSB.")
+        pt = [r for r, _ in sel if r["mode"] == "per-triangle" and r["knob"] in ("base",)]
+        ps = [r for r, _ in sel if r["point"] == "mode=per-scanline"]
+        if pt and ps:
+            a, b = pt[0], ps[0]
+            verdict = "beats" if a["error_max_deg"] < b["error_max_deg"] else "does not beat"
+            lines.append(f"- **per-triangle {verdict} per-scanline** here: "
+                         f"{a['error_max_deg']:.4g} against {b['error_max_deg']:.4g} deg, "
+                         f"{a['cycles']} against {b['cycles']} cycles"
+                         + (f", {a['frame_us']:.1f} against {b['frame_us']:.1f} us"
+                            if timed else "") + ".")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
 
 
 def _cost(r) -> float:

@@ -38,8 +38,11 @@ def test_reduced_sweep_writes_its_tables_and_plots(tmp_path):
     with open(out / "sweep.csv", newline="") as f:
         table = list(csv.DictReader(f))
     assert len(table) == len(rows) and {r["pareto"] for r in table} <= {"0", "1"}
+    report = (out / "report.md").read_text()
     for scene in ("sphere", "icosahedron"):
         assert (out / f"pareto_{scene}.png").read_bytes()[:4] == b"\x89PNG"
+        assert f"## {scene}" in report
+    assert "per-triangle does not beat per-scanline" in report  # measured: see docs/sweep.md
     run = tmp_path / "run"
     scene = Path(__file__).resolve().parents[1] / "scenes" / "sphere.toml"
     assert main(["run", str(scene), "--out", str(run), "-q"]) == 0
