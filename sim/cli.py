@@ -57,12 +57,22 @@ def _parser() -> argparse.ArgumentParser:
 
     vl = sub.add_parser("verilog", help="write the configured pipeline as Verilog")
     vl.add_argument("--config", metavar="FILE.toml", type=Path)
+    vl.add_argument("--scene", metavar="SCENE.toml", type=Path,
+                    help="elaborate the lanes and shading units this scene calls for, at its "
+                         "screen size (default: normals only)")
+    vl.add_argument("--effects", choices=["scene", "all"], default="scene",
+                    help="with --scene: its own effects (default) or the full set")
     vl.add_argument("--width", type=int, default=256, help="screen width (default 256)")
     vl.add_argument("--height", type=int, default=256, help="screen height (default 256)")
     vl.add_argument("-o", "--output", metavar="FILE.v", type=Path, default=Path("pipeline.v"))
 
     sy = sub.add_parser("synth", help="synthesise, place and route on an ECP5: area and fmax")
     sy.add_argument("--config", metavar="FILE.toml", type=Path)
+    sy.add_argument("--scene", metavar="SCENE.toml", type=Path,
+                    help="elaborate the lanes and shading units this scene calls for, at its "
+                         "screen size (default: normals only)")
+    sy.add_argument("--effects", choices=["scene", "all"], default="scene",
+                    help="with --scene: its own effects (default) or the full set")
     sy.add_argument("--speed", type=int, default=6, help="ECP5 speed grade: 6, 7 or 8 "
                     "(default 6)")
     sy.add_argument("--block", default="pipeline",
@@ -177,12 +187,30 @@ def _cmd_bounds(args) -> int:
     return 0
 
 
+def _design(args) -> PipelineConfig:
+    """The configuration to elaborate: ``--config``, the scene's own
+    ``[pipeline]`` and its effects with ``--scene`` (which also sets the
+    screen size)."""
+    cfg = PipelineConfig.load(args.config) if args.config else None
+    if args.scene is not None:
+        from arcshade.model.scene_file import load_scene, screen_triangles
+
+        from .run import effects_for
+
+        sc = load_scene(args.scene)
+        scene, _ = screen_triangles(sc)
+        cfg = cfg or sc.config or PipelineConfig()
+        args.width, args.height = scene.width, scene.height
+        cfg = cfg.replace(effects=effects_for(scene, cfg, args.effects))
+    _screen(args)
+    return cfg or PipelineConfig()
+
+
 def _cmd_verilog(args) -> int:
     from .outputs import staged_output
     from .verilog import generate
 
-    cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
-    _screen(args)
+    cfg = _design(args)
     text = generate(cfg, args.width, args.height)
     out = args.output
     with staged_output(out.parent if str(out.parent) else Path(".")) as stage:
@@ -204,8 +232,7 @@ def _cmd_synth(args) -> int:
     from .outputs import staged_output, write_json
     from .synth import SynthError, summary_lines, synthesise
 
-    cfg = PipelineConfig.load(args.config) if args.config else PipelineConfig()
-    _screen(args)
+    cfg = _design(args)
     t0 = time.perf_counter()
 
     def say(text):

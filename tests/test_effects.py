@@ -227,3 +227,16 @@ def test_the_report_says_what_was_simulated_and_skipped(name, effects, tmp_path)
         assert fx["vs_all"]["cycles_saved"] == 4 and fx["vs_all"]["lanes"] == 3
     else:
         assert fx["lanes"] == 3 and fx["skipped"] == [] and "subdivision" in fx["simulated"]
+
+
+def test_verilog_and_synth_take_a_scene(tmp_path, capsys):
+    """``--scene`` elaborates the scene's effects; a broken scene file stops
+    both commands with one line and no output."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[mesh]\nbuiltin = "sphere"\n[material]\nshininess = 0.5\n')
+    for argv in (["verilog", "--scene", str(bad), "-o", str(tmp_path / "v" / "p.v")],
+                 ["synth", "--scene", str(bad), "--out", str(tmp_path / "s")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "material.shininess" in err[0]
+    assert not (tmp_path / "v").exists() and not (tmp_path / "s").exists()
