@@ -64,7 +64,7 @@ def test_each_example_scene_calls_for_its_lanes_and_units(name):
 # the elaborated design
 
 
-def _verilog(cfg, width=64, height=48):
+def _verilog(cfg, width, height):
     from arcshade.sim.build_cache import cached_verilog
 
     return cached_verilog(cfg, width, height).read_text()
@@ -84,20 +84,24 @@ def _lanes_in(text, cfg):
     return width // state
 
 
-@pytest.mark.parametrize("name, lanes, shading", [
-    ("normals", 3, False), ("sphere", 1, True), ("vase", 2, True)])
-def test_the_elaborated_design_holds_only_the_scene_effects(name, lanes, shading):
+# sizes shared with other tests' builds where the configuration is the same
+# (the normals scene elaborates the default configuration: test_simulators.py)
+@pytest.mark.parametrize("name, lanes, shading, size", [
+    ("normals", 3, False, (64, 28)), ("sphere", 1, True, (64, 80)), ("vase", 2, True, (64, 80))])
+def test_the_elaborated_design_holds_only_the_scene_effects(name, lanes, shading, size):
     """Read from the generated Verilog: the span unit's state register has
     one word per lane, and a scene without lights has no shading module."""
     sc, scene = _scene(name)
     cfg = (sc.config or PipelineConfig()).replace(effects=scene_effects(scene))
-    text = _verilog(cfg)
+    if name == "normals":
+        assert cfg == PipelineConfig()
+    text = _verilog(cfg, *size)
     modules = re.findall(r"^module \\?(\S+)", text, re.M)
     assert ("arcshade_pipeline.shading" in modules) is shading
     assert _lanes_in(text, cfg) == lanes
     if name == "vase":  # and --effects all: three lanes and the shading unit
         full = cfg.replace(effects=all_effects(scene))
-        text = _verilog(full)
+        text = _verilog(full, *size)
         assert _lanes_in(text, full) == 3
         assert "arcshade_pipeline.shading" in re.findall(r"^module \\?(\S+)", text, re.M)
 
@@ -187,22 +191,22 @@ def test_the_shading_unit_is_within_its_bound(case):
 
 
 @pytest.mark.skipif(shutil.which("verilator") is None, reason="verilator not installed")
-@pytest.mark.parametrize("effects", ["scene", "all"])
-def test_shaded_scene_bit_and_cycle_exact_in_verilator(effects, tmp_path):
+def test_shaded_scene_bit_and_cycle_exact_in_verilator(tmp_path):
     """The vase (two lanes, shininess 24: five squaring stages) at 64 x 80:
     lanes and intensities equal to the golden model's on every pixel, in
-    the cycle the cycle model gives; and the same with ``--effects all``."""
+    the cycle the cycle model gives. (``--effects all`` on all five example
+    scenes at full size: ``bench/effects.py``; normal lanes with per-pixel
+    dot products in the Amaranth simulator: ``tests/test_pipeline.py``.)"""
     text = (SCENES / "vase.toml").read_text()
     text = text.replace("width = 256", "width = 64").replace("height = 320", "height = 80")
     f = tmp_path / "vase.toml"
     f.write_text(text)
     out = tmp_path / "out"
-    assert main(["run", str(f), "--sim", "verilator", "--effects", effects, "--out", str(out),
-                 "-q"]) == 0
+    assert main(["run", str(f), "--sim", "verilator", "--out", str(out), "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["bit_exact"] is True and rep["sim"]["cycle_exact"] is True
     assert rep["cycles"]["total"] == rep["cycles"]["model"]
-    assert rep["effects"]["lanes"] == (2 if effects == "scene" else 3)
+    assert rep["effects"]["lanes"] == 2
     assert rep["effects"]["units"] == ["ambient", "diffuse", "specular"]
     with np.load(out / "pixels.npz") as z:
         assert z["intensity"].dtype == np.uint8 and z["intensity"].max() > 200

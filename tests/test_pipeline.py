@@ -107,7 +107,8 @@ def _effects(kind):
     }[kind]
 
 
-@pytest.mark.parametrize("kind", ["one-lane", "two-lanes", "normal-lanes"])
+# one lane alone: the Icarus CLI test in test_simulators.py shades its stream
+@pytest.mark.parametrize("kind", ["two-lanes", "normal-lanes"])
 def test_pipeline_with_shading_bit_and_cycle_exact(kind, tmp_path):
     """Lanes and intensities both equal the golden model's, pixel for pixel,
     and the shading unit's latency is in the cycle model."""
