@@ -241,13 +241,13 @@ def run_sweep(pts: list[Point], jobs: int = 1, dask: str | None = None,
     return rows
 
 
-def pareto(cost, error) -> np.ndarray:
-    """``(K,)`` bool: the points no other point beats in both ``cost`` and
-    ``error`` (lower is better; ties do not dominate)."""
-    c, e = np.asarray(cost, float), np.asarray(error, float)
-    better = (c[None, :] <= c[:, None]) & (e[None, :] <= e[:, None])
-    strictly = (c[None, :] < c[:, None]) | (e[None, :] < e[:, None])
-    return ~(better & strictly).any(axis=1)
+def pareto(*objectives) -> np.ndarray:
+    """``(K,)`` bool: the points no other point beats, every objective
+    ``(K,)`` lower-better (at least as good in all, better in one)."""
+    v = np.stack([np.asarray(o, float) for o in objectives], axis=-1)  # (K, M)
+    no_worse = (v[None, :, :] <= v[:, None, :]).all(axis=-1)  # [i, j]: j no worse than i
+    better = (v[None, :, :] < v[:, None, :]).any(axis=-1)
+    return ~(no_worse & better).any(axis=1)
 
 
 def write_sweep(rows: list[dict], out: Path) -> list[str]:
@@ -281,10 +281,8 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
     points, what each knob buys and costs, the cheapest point within
     ``max_lsb`` and per-triangle against per-scanline."""
     timed = all("frame_us" in r for r in rows)
-    cost_name = "time per frame (us)" if timed else "word bits (normal + guard + coef)"
-
-    def cost(r):
-        return r["frame_us"] if timed else _bits(r)
+    cost_name = "span unit LUT4" if timed else "word bits (normal + guard + coef)"
+    cost = _area
 
     cols = ["point", "error_max_deg", "error_p99_deg", "quantisation_max_deg", "error_max_lsb",
             "cycles"] + (["lut4", "ff", "mult18x18d", "fmax_mhz", "frame_us"] if timed else [])
@@ -343,44 +341,62 @@ def _cell(v) -> str:
     return str(v)
 
 
-def _cost(r) -> float:
+def _time(r) -> float:
+    """Time per frame when synthesised, else cycles per frame."""
     return r["frame_us"] if "frame_us" in r else float(r["cycles"])
 
 
+def _area(r) -> float:
+    """The span unit's LUT4 when synthesised, else the word bits."""
+    return float(r["lut4"]) if "lut4" in r else float(_bits(r))
+
+
 def _pareto_flags(rows):
+    """Per scene, the points on the front of error, time and area."""
     flags = np.zeros(len(rows), dtype=bool)
     for scene in dict.fromkeys(r["scene"] for r in rows):
         idx = [i for i, r in enumerate(rows) if r["scene"] == scene]
         sub = [rows[i] for i in idx]
-        flags[idx] = pareto([_cost(r) for r in sub], [r["error_max_deg"] for r in sub])
+        flags[idx] = pareto([r["error_max_deg"] for r in sub], [_time(r) for r in sub],
+                            [_area(r) for r in sub])
     return flags
 
 
 def _plot(path: Path, rows: list[dict], scene: str) -> None:
+    """Error against time per frame and against area, each panel's own
+    Pareto front drawn and ringed."""
     from .outputs import _plt
 
     plt = _plt()
-    timed = all("frame_us" in r for r in rows)
-    cost = np.array([_cost(r) for r in rows])
+    synth = all("frame_us" in r for r in rows)
     err = np.array([r["error_max_deg"] for r in rows])
-    front = pareto(cost, err)
-    fig, ax = plt.subplots(figsize=(7.0, 4.6), dpi=100)
+    axes_of = [
+        (np.array([_time(r) for r in rows]),
+         "time per frame (us: cycles / fmax of the span unit)" if synth else "cycles per frame"),
+        (np.array([_area(r) for r in rows]),
+         "span unit LUT4" if synth else "word bits (normal + guard + coef)"),
+    ]
+    fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.8), dpi=100)
     knobs = list(dict.fromkeys(r["knob"] for r in rows))
-    for k, knob in enumerate(knobs):
-        sel = np.array([r["knob"] == knob for r in rows])
-        ax.scatter(cost[sel], err[sel], s=28, label=knob, color=f"C{k % 10}", zorder=3)
-    order = np.argsort(cost[front])
-    ax.plot(cost[front][order], err[front][order], "k--", lw=1, label="Pareto front", zorder=2)
-    ax.scatter(cost[front], err[front], s=90, facecolors="none", edgecolors="k", zorder=4)
-    for r, c, e in zip(rows, cost, err, strict=True):
-        ax.annotate(r["point"], (c, e), fontsize=6, xytext=(3, 3), textcoords="offset points")
-    ax.set_yscale("log")
-    ax.set_xlabel("time per frame (us, cycles / fmax of the span unit)" if timed
-                  else "cycles per frame")
-    ax.set_ylabel("total error, max (deg)")
-    ax.set_title(f"{scene}: error against {'time' if timed else 'cycles'} per frame", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    for ax, (cost, label) in zip(axes, axes_of, strict=True):
+        front = pareto(cost, err)
+        for k, knob in enumerate(knobs):
+            sel = np.array([r["knob"] == knob for r in rows])
+            ax.scatter(cost[sel], err[sel], s=26, label=knob, color=f"C{k % 10}", zorder=3)
+        order = np.argsort(cost[front])
+        ax.step(cost[front][order], err[front][order], "k--", lw=1, where="post",
+                label="Pareto front", zorder=2)
+        ax.scatter(cost[front], err[front], s=90, facecolors="none", edgecolors="k", zorder=4)
+        for r, c, e, f in zip(rows, cost, err, front, strict=True):
+            if f:
+                ax.annotate(r["point"], (c, e), fontsize=6, xytext=(3, 3),
+                            textcoords="offset points")
+        ax.set_yscale("log")
+        ax.set_xlabel(label)
+        ax.set_ylabel("total error, max (deg)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{scene}: what accuracy costs (Pareto points ringed)", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, format="png")
     plt.close(fig)

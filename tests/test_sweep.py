@@ -93,6 +93,10 @@ def test_pareto_front():
     error = [5, 3, 1, 4, 1]
     # (2, 4) is beaten by (2, 3); (4, 1) by (3, 1)
     np.testing.assert_array_equal(sweep.pareto(cost, error), [True, True, True, False, False])
+    # a third objective can rescue a point: (4, 1) is the smallest in area
+    area = [3, 3, 3, 3, 1]
+    np.testing.assert_array_equal(sweep.pareto(cost, error, area),
+                                  [True, True, True, False, True])
 
 
 def test_the_advisor_meets_the_target_and_one_bit_less_does_not(tmp_path):
