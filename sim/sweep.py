@@ -51,6 +51,13 @@ GRIDS = {
         "mode": ["per-triangle", "per-scanline"],
         "form": ["difference", "direct"],
     },
+    # for --synth spans: the widths that change the span unit (each point is
+    # minutes of synthesis, cached)
+    "widths": {
+        "normal_frac": [10, 12, 18],
+        "guard_bits": [2],
+        "coef_bits": [14, 24],
+    },
     "full": {
         "normal_frac": [8, 10, 12, 13, 14, 15, 16, 18, 20],
         "guard_bits": [0, 2, 4, 6, 8, 10, 12],
