@@ -41,6 +41,7 @@ from .fixed import FixedFormat, Rounding, shift_round
 __all__ = [
     "INTENSITY_BITS",
     "MAX_POWER",
+    "MAX_LIGHTS",
     "MAX_WEIGHT",
     "WEIGHT_FRAC",
     "Effects",
@@ -61,6 +62,10 @@ MAX_POWER = 1024
 #: the largest weight (light intensity times coefficient) a term holds: a
 #: term above it is at full intensity wherever its factor exceeds 1/256
 MAX_WEIGHT = 256.0
+
+#: the most lights a scene may have: two terms each, and the shading unit's
+#: sum of ``2 * MAX_LIGHTS`` products of ``2 * 28``-bit words stays in int64
+MAX_LIGHTS = 16
 
 #: the viewer's direction, screen space (the halfway vector's other half)
 VIEWER = (0.0, 0.0, 1.0)
@@ -221,10 +226,10 @@ class Effects:
                                   tuple(float(c) for c in t["vector"]), float(t["weight"]),
                                   int(t["power"])) for t in terms))
         except (KeyError, TypeError, ValueError) as e:
-            raise InputError(f"{where}: malformed ({shown_error(e)})") from None
+            raise InputError(f"{where}: malformed ({_shown_error(e)})") from None
 
 
-def shown_error(e: Exception) -> str:
+def _shown_error(e: Exception) -> str:
     return f"missing {e}" if isinstance(e, KeyError) else str(e)
 
 

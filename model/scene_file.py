@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, PipelineConfig
-from .effects import MAX_POWER
+from .effects import MAX_LIGHTS, MAX_POWER
 from .errors import InputError, read_input, shown, shown_key
 from .meshes import BUILTIN, Mesh, builtin
 from .scenes import MAX_SCREEN, ScreenTriangles, check_normals
@@ -197,6 +197,8 @@ def load_scene(path: str | Path) -> Scene:
     lights_in = data.get("lights", [])
     if not isinstance(lights_in, list):
         rd.fail("lights", "expected an array of tables ([[lights]])")
+    if len(lights_in) > MAX_LIGHTS:
+        rd.fail("lights", f"{len(lights_in)} lights; the shading unit takes at most {MAX_LIGHTS}")
     lights = []
     for i, lt in enumerate(lights_in):
         where = f"lights[{i}]"

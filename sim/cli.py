@@ -264,7 +264,7 @@ def _cmd_sweep(args) -> int:
     def tick(done, total, row):
         if not args.quiet:
             print(f"  [{done}/{total}] {row['scene']} {row['point']}: "
-                  f"{row['error_max_deg']:.4f} deg, {row['error_max_lsb']:.0f} LSB, "
+                  f"{row['error_max_deg']:.4f} deg, {row['error_max_lsb']:.3f} LSB, "
                   f"{row['cycles']} cycles", file=sys.stderr, flush=True)
 
     rows = run_sweep(pts, args.jobs, args.dask, tick)

@@ -196,6 +196,8 @@ BAD_SCENES = [
      "material.shininess: expected an integer"),
     ('[mesh]\nbuiltin = "sphere"\n[material]\nshininess = 4096\n',
      "material.shininess: 4096 is outside [1, 1024]"),
+    ('[mesh]\nbuiltin = "sphere"\n' + '[[lights]]\ndirection = [0, 0, 1]\n' * 17,
+     "lights: 17 lights; the shading unit takes at most 16"),
     ('[mesh]\nbuiltin = "sphere"\n[material]\ndiffuse = nan\n', "material.diffuse: nan is not"),
     ('[mesh]\nbuiltin = "sphere"\n[pipeline.formats]\nnormal_frac = 2\n', "normal_frac = 2"),
     ('scale = 2\n[mesh]\nbuiltin = "sphere"\n', "scale: unknown key"),
