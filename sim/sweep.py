@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,9 +67,6 @@ GRIDS = {
         "subdivide_below": ["none", 0.9, 0.77, 0.5],
     },
 }
-
-#: the scenes a sweep runs by default (``scenes/``)
-DEFAULT_SCENES = ("sphere", "vase", "icosahedron")
 
 SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"
 
@@ -407,10 +403,6 @@ def _plot(path: Path, rows: list[dict], scene: str) -> None:
     fig.tight_layout()
     fig.savefig(path, format="png")
     plt.close(fig)
-
-
-def say(text: str) -> None:
-    print(f"  {text}", file=sys.stderr, flush=True)
 
 
 # --------------------------------------------------------------------------
