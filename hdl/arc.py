@@ -126,6 +126,19 @@ class ArcLogic:
         shift = self.node(clamp(-coef.exp - self.g, 0, 62)[:SHIFT_BITS])
         return {"mant": coef.mant, "shift": shift}
 
+    # -- straight lines (the baselines) ------------------------------------
+    def no_coefficient(self) -> SValue:
+        """``k = 0``: the recurrence's multiply by it folds away."""
+        return SValue.const(0, 0, self.bits)
+
+    def linear_start(self, na, nb, d, inv: SValue):
+        """``(N0, D1)`` of straight lines, as
+        :meth:`arcshade.model.golden.FixedArith.linear_start`."""
+        step = [self.lane(inv.scale_fixed(self.lane(nb[i] - na[i]), self.rnd, self.m))
+                for i in range(len(na))]
+        d = Value.cast(d)
+        return [self.lane(na[i] + self.sr(d * step[i], self.p)) for i in range(len(na))], step
+
     # -- arc start -----------------------------------------------------------
     def arc_start(self, na, nb, d, k: SValue, c=None):
         """``(N0, D1)`` lane vectors of the arc from ``na`` towards ``nb``."""

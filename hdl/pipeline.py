@@ -5,8 +5,9 @@ from __future__ import annotations
 from amaranth.hdl import Module, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import PipelineConfig
+from arcshade.model.config import Interpolation, PipelineConfig
 
+from .normalise_unit import NormaliseUnit
 from .records import pixel_layout, span_start_layout
 from .row_unit import RowUnit
 from .shading_unit import ShadingUnit
@@ -57,8 +58,9 @@ class TriangleSetup(wiring.Component):
 
 class Pipeline(wiring.Component):
     """Triangle setup, row unit and span unit, joined by timed queues, with
-    the schedule of :func:`arcshade.model.cycles.cycle_model`; when
-    ``cfg.effects`` shade, the shading unit after the span unit. The span
+    the schedule of :func:`arcshade.model.cycles.cycle_model`; for the
+    Phong baseline the normalisation unit after the span unit; when
+    ``cfg.effects`` shade, the shading unit last. The span
     unit steps only the effects' lanes.
 
     Parameters
@@ -99,10 +101,15 @@ class Pipeline(wiring.Component):
         wiring.connect(m, sq.o, rows.i)
         wiring.connect(m, rows.o, rq.i)
         wiring.connect(m, rq.o, spans.i)
+        lanes = spans.o
+        if cfg.method.interpolation is Interpolation.PHONG:
+            m.submodules.normalise = normalise = NormaliseUnit(cfg)
+            wiring.connect(m, lanes, normalise.i)
+            lanes = normalise.o
         if cfg.effects.shade:
             m.submodules.shading = shading = ShadingUnit(cfg)
-            wiring.connect(m, spans.o, shading.i)
+            wiring.connect(m, lanes, shading.i)
             wiring.connect(m, shading.o, wiring.flipped(self.o))
         else:
-            wiring.connect(m, spans.o, wiring.flipped(self.o))
+            wiring.connect(m, lanes, wiring.flipped(self.o))
         return m

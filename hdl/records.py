@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from amaranth.hdl import Shape, signed, unsigned
 from amaranth.lib import data
-from arcshade.model.config import COORD_INT_BITS, Form, PipelineConfig
+from arcshade.model.config import COORD_INT_BITS, Form, Interpolation, PipelineConfig
 from arcshade.model.effects import INTENSITY_BITS
 from arcshade.model.fixed import FixedFormat
 
@@ -24,6 +24,7 @@ __all__ = [
     "lanes_of",
     "span_lanes",
     "lane_pixel_layout",
+    "output_lane_layout",
     "span_start_layout",
     "pixel_layout",
     "pack",
@@ -100,9 +101,10 @@ def span_start_layout(cfg: PipelineConfig) -> data.StructLayout:
     })
 
 
-def lane_pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
-    """What the span unit outputs per pixel: triangle, position and each
-    lane rounded to ``sfix(1, normal_frac)``."""
+def output_lane_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """A pixel's triangle, position and each lane rounded to
+    ``sfix(1, normal_frac)``: what the span unit outputs, or for the Phong
+    baseline the normalisation unit."""
     return data.StructLayout({
         "tri": unsigned(TRI_BITS),
         "x": signed(PIXEL_BITS),
@@ -111,11 +113,22 @@ def lane_pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
     })
 
 
+def lane_pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """What the span unit outputs per pixel: :func:`output_lane_layout`, but
+    for the Phong baseline its lanes are the state words, unrounded, which
+    the normalisation unit divides by their length."""
+    if cfg.method.interpolation is not Interpolation.PHONG:
+        return output_lane_layout(cfg)
+    fields = dict(output_lane_layout(cfg).members)
+    fields["lanes"] = lanes_of(state_format(cfg), span_lanes(cfg))
+    return data.StructLayout(fields)
+
+
 def pixel_layout(cfg: PipelineConfig) -> data.StructLayout:
-    """A pixel record at the pipeline's output: :func:`lane_pixel_layout`,
+    """A pixel record at the pipeline's output: :func:`output_lane_layout`,
     and when the effects shade, the 8-bit ``intensity`` (the lanes stay in
     the record so that co-simulation checks them bit for bit as well)."""
-    fields = dict(lane_pixel_layout(cfg).members)
+    fields = dict(output_lane_layout(cfg).members)
     if cfg.effects.shade:
         fields["intensity"] = unsigned(INTENSITY_BITS)
     return data.StructLayout(fields)

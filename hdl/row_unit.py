@@ -6,7 +6,7 @@ from __future__ import annotations
 from amaranth.hdl import Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
+from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 from arcshade.model.effects import LaneMode
 
 from .arc import ArcLogic
@@ -264,16 +264,22 @@ class RowLogic(wiring.Component):
         d_r = node(m, ((-g_r) * recip_r) >> shift)
 
         # -- the span start -------------------------------------------------
-        c_row = al.dot(n_left, n_right)
         if cfg.method.mode is Mode.PER_TRIANGLE:
             k = scaled_of(tri.k, f.coef_bits)
             d_s = al.short_offset(d_l, scaled_of(tri.inv_m, f.coef_bits))
         else:
             length = node(m, ((hi - 1 - lo) << f.offset_frac) + d_l + d_r)
             inv = al.scaled(Mux(length < 0, 0, length), -f.offset_frac).recip(m)
-            k = al.arc_coefficient(al.chord_x(n_left, n_right), inv.minimum_one())
             d_s = al.short_offset(d_l, inv)
-        n0, d1 = al.arc_start(n_left, n_right, d_s, k, c=c_row)
+        if cfg.method.linear:  # the baselines: a straight line, no coefficient
+            k = al.no_coefficient()
+            n0, d1 = al.linear_start(n_left, n_right, d_s, inv.minimum_one())
+            if cfg.method.interpolation is Interpolation.GOURAUD:  # the intensity alone
+                n0, d1 = n0[:1], d1[:1]
+        else:
+            if cfg.method.mode is Mode.PER_SCANLINE:
+                k = al.arc_coefficient(al.chord_x(n_left, n_right), inv.minimum_one())
+            n0, d1 = al.arc_start(n_left, n_right, d_s, k, c=al.dot(n_left, n_right))
         if cfg.effects.lanes is LaneMode.DOTS:  # the span steps N.V, not N
             words = cfg.effects.lane_words(f.normal).tolist()
             n0, d1 = al.project(n0, words), al.project(d1, words)

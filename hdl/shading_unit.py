@@ -10,7 +10,7 @@ from arcshade.model.effects import INTENSITY_BITS, WEIGHT_FRAC, LaneMode
 from arcshade.model.fixed import Rounding
 
 from .fixed import shift_round
-from .records import lane_pixel_layout, pixel_layout
+from .records import output_lane_layout, pixel_layout
 
 __all__ = ["ShadingUnit"]
 
@@ -37,7 +37,7 @@ class ShadingUnit(wiring.Component):
 
     Members
     -------
-    i : ``In(stream.Signature(lane_pixel_layout(cfg)))``
+    i : ``In(stream.Signature(output_lane_layout(cfg)))``
     o : ``Out(stream.Signature(pixel_layout(cfg)))`` -- the lanes, passed on,
         and ``intensity``
     """
@@ -47,7 +47,7 @@ class ShadingUnit(wiring.Component):
             raise ValueError("the configuration's effects do not shade")
         self.cfg = cfg
         super().__init__({
-            "i": In(stream.Signature(lane_pixel_layout(cfg))),
+            "i": In(stream.Signature(output_lane_layout(cfg))),
             "o": Out(stream.Signature(pixel_layout(cfg))),
         })
 
@@ -59,7 +59,7 @@ class ShadingUnit(wiring.Component):
         factor = unsigned(nf + 1)  # [0, 1] in sfix(1, nf) words, as unsigned
         terms = fx.terms
         stages = fx.shade_latency
-        rec = lane_pixel_layout(cfg)
+        rec = output_lane_layout(cfg)
 
         valid = [Signal(name=f"valid_{s}") for s in range(stages)]
         record = [Signal(rec, name=f"pixel_{s}") for s in range(stages)]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from amaranth.hdl import Module, Signal, signed, unsigned
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import Form, PipelineConfig
+from arcshade.model.config import Form, Interpolation, PipelineConfig
 from arcshade.model.fixed import Overflow
 
 from .arc import ArcLogic
@@ -47,7 +47,8 @@ class SpanRecurrence(wiring.Component):
     i : ``In(stream.Signature(span_start_layout(cfg)))``
         Span starts from the row unit.
     o : ``Out(stream.Signature(lane_pixel_layout(cfg)))``
-        Pixel records (each lane rounded to the normal format), in stream order.
+        Pixel records (each lane rounded to the normal format; for the Phong
+        baseline the state words), in stream order.
     """
 
     def __init__(self, cfg: PipelineConfig):
@@ -148,8 +149,11 @@ class SpanRecurrence(wiring.Component):
                 out[0].x.eq(cur.x + t),
             ]
             for k in range(lanes):
-                m.d.sync += out[0].lanes[k].eq(
-                    fit(shift_round(n[k], f.guard_bits, rnd), f.normal, Overflow.SATURATE))
+                if cfg.method.interpolation is Interpolation.PHONG:  # normalised after
+                    m.d.sync += out[0].lanes[k].eq(n[k])
+                else:
+                    m.d.sync += out[0].lanes[k].eq(
+                        fit(shift_round(n[k], f.guard_bits, rnd), f.normal, Overflow.SATURATE))
             for a in range(1, lat):
                 m.d.sync += [valid[a].eq(valid[a - 1]), out[a].eq(out[a - 1])]
 

@@ -150,8 +150,12 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
         inv = al.scaled(one, 0).div(m, al.scaled(dy, 0))
         d = al.short_offset(offset, inv)
         chords.append(al.chord_x(na, nb))  # the three edges are the three pairs
-        k = al.arc_coefficient(chords[-1], inv.minimum_one())
-        n0, d1 = al.arc_start(na, nb, d, k)
+        if cfg.method.linear:
+            k = al.no_coefficient()
+            n0, d1 = al.linear_start(na, nb, d, inv.minimum_one())
+        else:
+            k = al.arc_coefficient(chords[-1], inv.minimum_one())
+            n0, d1 = al.arc_start(na, nb, d, k)
         c1, cp = al.recurrence_coefficients(k)
         init, phase = al.prologue(n0, d1, c1)
         recip = node(m, (1 << OFFSET_RECIP_BITS) // Mux(dy > 0, dy * one, one))

@@ -9,10 +9,13 @@ and ``start = 'exact'`` (exact trigonometry for an arc's first values).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from .config import Form, Method, SetupFormula, StartStep
+from .config import Form, Interpolation, Method, SetupFormula, StartStep
 from .geometry import Frame
+from .normalise import normalise_float
 from .pipeline import Interpolated, interpolate
 from .recurrence import FloatOps
 from .reference import slerp
@@ -140,6 +143,16 @@ class FloatArith:
             return 2.0 - k, 2.0 - kp
         return k, kp
 
+    @staticmethod
+    def no_coefficient(count: int):
+        return np.zeros(count)
+
+    @staticmethod
+    def linear_start(na, nb, d, inv):
+        """First value and step of straight lines (the baselines)."""
+        step = (nb - na) * inv[:, None]
+        return na + d[:, None] * step, step
+
     # -- arc start -----------------------------------------------------------
     def arc_start(self, na, nb, d, k, method: Method, c=None):
         """First value and first step of arcs from ``na`` towards ``nb``,
@@ -164,6 +177,10 @@ class FloatArith:
 
 
 def float_method(frame: Frame, method: Method) -> Interpolated:
-    """The method in float64 at every visible pixel of ``frame``."""
-    return interpolate(frame, method, FloatArith(method))
+    """The method in float64 at every visible pixel of ``frame`` (the
+    Phong baseline's normals normalised)."""
+    res = interpolate(frame, method, FloatArith(method))
+    if method.interpolation is Interpolation.PHONG:
+        res = dataclasses.replace(res, values=normalise_float(res.values))
+    return res
 

@@ -15,11 +15,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .effects import Effects
+from .effects import Effects, LaneMode
 from .errors import InputError, read_input, shown, shown_key
 from .fixed import FixedFormat, Rounding, WidthError, check_width
 
-__all__ = ["ConfigError", "Mode", "SetupFormula", "Form", "StartStep", "PipelineConfig"]
+__all__ = ["ConfigError", "Mode", "SetupFormula", "Form", "StartStep", "Interpolation",
+           "PipelineConfig"]
 
 #: screen coordinates are unsigned with this many integer bits (4096 pixels)
 COORD_INT_BITS = 12
@@ -58,6 +59,16 @@ class StartStep(enum.StrEnum):
 
     SERIES = "series"  #: second-order series in ``d phi``: the hardware's choice
     EXACT = "exact"  #: float64 only: exact trigonometry (an error-budget reference)
+
+
+class Interpolation(enum.StrEnum):
+    """What the pipeline interpolates, and how: the method or a baseline."""
+
+    ARC = "arc"  #: the normal along great-circle arcs, by the recurrence (the method)
+    #: baseline, classic Phong: the normal linearly, then normalised per pixel
+    PHONG = "phong"
+    #: baseline, Gouraud: the intensity, shaded per vertex by the front end, linearly
+    GOURAUD = "gouraud"
 
 
 def _enum(kind, value, where):
@@ -134,6 +145,9 @@ class Method(_Coerced):
         of its vertex normals) is below this is flagged for subdivision.
     subdivide_depth : the front end splits a flagged triangle into four, and
         its parts again, at most this many levels (``0``: flag only).
+    interpolation : :class:`Interpolation`; the baselines step each edge
+        and span linearly (the recurrence with ``k = 0``), by each span's
+        own length, so they need ``mode = "per-scanline"``.
     """
 
     mode: Mode = Mode.PER_TRIANGLE
@@ -143,6 +157,12 @@ class Method(_Coerced):
     lookahead: int = 2
     subdivide_below: float = 0.77
     subdivide_depth: int = 3
+    interpolation: Interpolation = Interpolation.ARC
+
+    @property
+    def linear(self) -> bool:
+        """A baseline: edges and spans are stepped linearly."""
+        return self.interpolation is not Interpolation.ARC
 
 
 @dataclass(frozen=True)
@@ -213,6 +233,16 @@ class PipelineConfig:
         if not 0.0 < m.subdivide_below <= 1.0:
             raise ConfigError(
                 f"{where}: method.subdivide_below = {m.subdivide_below} must be in (0, 1]"
+            )
+        if m.linear and m.mode is not Mode.PER_SCANLINE:
+            raise ConfigError(
+                f"{where}: method.interpolation = '{m.interpolation.value}' steps each span "
+                "by its own length: it needs method.mode = 'per-scanline'"
+            )
+        if m.interpolation is Interpolation.PHONG and self.effects.lanes is not LaneMode.NORMAL:
+            raise ConfigError(
+                f"{where}: method.interpolation = 'phong' normalises the normal: "
+                "it needs effects.lanes = 'normal'"
             )
         for key, fx in (("method.setup", m.setup), ("method.start", m.start)):
             if fx.value == "exact":

@@ -37,7 +37,7 @@ import numpy as np
 from .config import Timing
 from .geometry import Frame
 
-__all__ = ["CycleReport", "cycle_model"]
+__all__ = ["CycleReport", "cycle_model", "output_latency"]
 
 
 @dataclass(frozen=True)
@@ -76,10 +76,23 @@ class CycleReport:
         }
 
 
+def output_latency(cfg) -> int:
+    """Cycles every pixel of ``cfg``'s pipeline spends after the span unit's
+    ``pixel_latency``: the Phong baseline's normalisation unit, then the
+    shading unit."""
+    from .config import Interpolation
+    from .normalise import rsqrt_plan
+
+    f = cfg.formats
+    norm = rsqrt_plan(f.normal_frac, f.state_frac).stages \
+        if cfg.method.interpolation is Interpolation.PHONG else 0
+    return norm + cfg.effects.shade_latency
+
+
 def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleReport:
     """Replay the RTL's schedule for ``frame``'s triangle stream;
-    ``shade_latency`` is the shading unit's (``cfg.effects.shade_latency``),
-    which every pixel spends after the span unit's ``pixel_latency``."""
+    ``shade_latency`` is what every pixel spends after the span unit's
+    ``pixel_latency`` (:func:`output_latency` of the configuration)."""
     ls, si, sq = timing.setup_cycles, timing.setup_interval, timing.setup_queue
     ir, lr = timing.row_interval, timing.row_latency
     depth, lp = timing.row_fifo, timing.pixel_latency + shade_latency

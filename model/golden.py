@@ -26,10 +26,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import OFFSET_RECIP_BITS, Form, Method, PipelineConfig, SetupFormula
+from .config import (
+    OFFSET_RECIP_BITS,
+    Form,
+    Interpolation,
+    Method,
+    PipelineConfig,
+    SetupFormula,
+)
 from .effects import Effects, LaneMode, shade_words
 from .fixed import Overflow, Scaled, shift_round
 from .geometry import Frame
+from .normalise import normalise_words
 from .pipeline import Interpolated, interpolate
 from .recurrence import FixedOps
 
@@ -166,6 +174,19 @@ class FixedArith:
         return k, kp
 
     # -- arc start -----------------------------------------------------------
+    def no_coefficient(self, count: int) -> Scaled:
+        """``k = 0`` for ``count`` straight lines (the baselines)."""
+        zero = np.zeros(count, dtype=np.int64)
+        return Scaled(zero, zero, self.bits)
+
+    def linear_start(self, na, nb, d, inv: Scaled):
+        """First value and step of straight lines from ``na`` to ``nb``,
+        ``d`` steps past ``na``, ``inv`` the reciprocal of their length:
+        ``(nb - na) inv`` (one multiply per lane) and ``na + d step``."""
+        step = Scaled(inv.mant[:, None], inv.exp[:, None], self.bits).scale_fixed(nb - na,
+                                                                                 self.rnd)
+        return na + shift_round(d[:, None] * step, self.p, self.rnd), step
+
     def arc_start(self, na, nb, d, k: Scaled, method: Method, c=None):
         rnd, fs, p = self.rnd, self.fs, self.p
         if c is None:
@@ -194,7 +215,8 @@ class GoldenResult:
 
     raw : (P, L) int64 output words ``sfix(1, normal_frac)``, stream order:
         the normal's three components, or the effects' dot-product lanes
-    state : (P, L) int64 the span state before output rounding (``state_frac``)
+    state : (P, L) int64 the span state (normalised, for the Phong baseline)
+        before output rounding (``state_frac``)
     saturated : number of output words that saturated
     interp : the :class:`~arcshade.model.pipeline.Interpolated` record
     intensity : (P,) int64 the shading unit's 8-bit output, or ``None``
@@ -220,8 +242,11 @@ def golden(frame: Frame, cfg: PipelineConfig) -> GoldenResult:
     lanes = fx if fx.lanes is LaneMode.DOTS else None
     res = interpolate(frame, cfg.method, FixedArith(cfg), lanes)
     f = cfg.formats
-    rounded = shift_round(res.values, f.guard_bits, f.rounding)
+    values = res.values
+    if cfg.method.interpolation is Interpolation.PHONG:
+        values = normalise_words(values, f.normal_frac, f.state_frac, f.rounding)
+    rounded = shift_round(values, f.guard_bits, f.rounding)
     sat = int(np.count_nonzero(f.normal.overflows(rounded)))
     raw = f.normal.fit(rounded, Overflow.SATURATE)
     intensity = shade_words(raw, fx, f.normal_frac, f.rounding) if fx.shade else None
-    return GoldenResult(raw, res.values, sat, res, intensity)
+    return GoldenResult(raw, values, sat, res, intensity)

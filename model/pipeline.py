@@ -20,6 +20,12 @@ An arc shorter than one step (an edge spanning less than one row, a span
 narrower than one pixel) holds at most one sample. Its step is clamped to the
 whole arc and its start offset rescaled to match (``short_offset`` and ``clamp_step``), so the
 coefficient never exceeds that of the arc's own angle.
+
+The baselines (``method.interpolation``, :class:`~arcshade.model.config.Interpolation`)
+step the same stages along straight lines: an edge's or span's first value
+``Na + d (Nb - Na) / m`` and step ``(Nb - Na) / m``, and the recurrence
+with ``k = 0``. Gouraud's "normals" are the vertex intensities in the first
+component (the others zero), and its span unit steps that lane alone.
 4. **Span recurrence** -- one value per pixel, from the first covered pixel
    (which may be off screen to the left) to the last visible one.
 
@@ -36,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Method, Mode
+from .config import Interpolation, Method, Mode
 from .geometry import EDGE_ENDS, Frame
 from .recurrence import run_arcs
 
@@ -98,8 +104,12 @@ def interpolate(frame: Frame, method: Method, arith, lanes=None) -> Interpolated
     nb = n[:, EDGE_ENDS[:, 1]].reshape(3 * t, 3)
     inv_e = arith.edge_inverse_length(frame)  # per flat edge
     d_e = arith.short_offset(arith.edge_start_offset(frame), inv_e)
-    k_e = arith.arc_coefficient(arith.chord_x(na, nb), arith.clamp_step(inv_e), method)
-    n0_e, d1_e = arith.arc_start(na, nb, d_e, k_e, method)
+    if method.linear:  # the baselines: straight lines, no coefficient
+        k_e = arith.no_coefficient(3 * t)
+        n0_e, d1_e = arith.linear_start(na, nb, d_e, arith.clamp_step(inv_e))
+    else:
+        k_e = arith.arc_coefficient(arith.chord_x(na, nb), arith.clamp_step(inv_e), method)
+        n0_e, d1_e = arith.arc_start(na, nb, d_e, k_e, method)
     c1_e, cp_e = arith.recurrence_coefficients(k_e, method)
 
     # -- 2. edge stepping --------------------------------------------------
@@ -117,8 +127,14 @@ def interpolate(frame: Frame, method: Method, arith, lanes=None) -> Interpolated
     nl = edge_vals[edge_off[el] + frame.left_row[rows]]
     nr = edge_vals[edge_off[er] + frame.right_row[rows]]
     d_l, d_r = arith.row_offsets(frame, rows)
-    c_row = arith.dot(nl, nr)
-    if method.mode is Mode.PER_TRIANGLE:
+    if method.linear:
+        inv_m = arith.span_inverse_length(frame, rows, d_l, d_r)
+        k_s = arith.no_coefficient(rows.size)
+        d_s = arith.short_offset(d_l, inv_m)
+        n0_s, d1_s = arith.linear_start(nl, nr, d_s, arith.clamp_step(inv_m))
+        if method.interpolation is Interpolation.GOURAUD:  # the intensity alone
+            n0_s, d1_s = n0_s[:, :1], d1_s[:, :1]
+    elif method.mode is Mode.PER_TRIANGLE:
         x3, inv_m = arith.longest_scanline(frame, n)
         k_s = arith.arc_coefficient(x3, arith.clamp_step(inv_m), method)[tri]
         d_s = arith.short_offset(d_l, inv_m[tri])
@@ -126,7 +142,8 @@ def interpolate(frame: Frame, method: Method, arith, lanes=None) -> Interpolated
         inv_m = arith.span_inverse_length(frame, rows, d_l, d_r)
         k_s = arith.arc_coefficient(arith.chord_x(nl, nr), arith.clamp_step(inv_m), method)
         d_s = arith.short_offset(d_l, inv_m)
-    n0_s, d1_s = arith.arc_start(nl, nr, d_s, k_s, method, c=c_row)
+    if not method.linear:
+        n0_s, d1_s = arith.arc_start(nl, nr, d_s, k_s, method, c=arith.dot(nl, nr))
     if lanes is not None:  # the recurrence is linear: it steps N.V as it steps N
         n0_s, d1_s = arith.project(n0_s, lanes), arith.project(d1_s, lanes)
     c1_s, cp_s = arith.recurrence_coefficients(k_s, method)

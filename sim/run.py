@@ -8,6 +8,7 @@ The output folder receives (formats in ``docs/formats.md``):
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import sys
 import time
@@ -17,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from arcshade.model.algorithm import float_method
 from arcshade.model.budget import Budget, error_budget
-from arcshade.model.config import PipelineConfig
-from arcshade.model.cycles import CycleReport, cycle_model
+from arcshade.model.config import Interpolation, PipelineConfig
+from arcshade.model.cycles import CycleReport, cycle_model, output_latency
 from arcshade.model.effects import Effects, LaneMode, all_effects, scene_effects, shade_float
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import GoldenResult, golden
@@ -121,7 +122,11 @@ def effects_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene
     or the full set (``"all"``)."""
     if cfg.effects != Effects():
         return cfg.effects
-    return all_effects(scene) if which == "all" else scene_effects(scene)
+    fx = all_effects(scene) if which == "all" else scene_effects(scene)
+    if cfg.method.interpolation is Interpolation.PHONG and fx.lanes is LaneMode.DOTS:
+        # the baseline normalises the normal, so it steps all three components
+        fx = dataclasses.replace(fx, lanes=LaneMode.NORMAL)
+    return fx
 
 
 def _effects_report(fx: Effects, full: Effects, split: dict, forced: bool) -> dict:
@@ -174,14 +179,14 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     progress.done("float")
     budget = error_budget(frame, cfg_n, gold_n, algo)
     progress.done("budget")
-    cycles = cycle_model(frame, cfg.timing, fx.shade_latency)
+    cycles = cycle_model(frame, cfg.timing, output_latency(cfg))
     progress.done("cycles")
     full = effects_for(scene, PipelineConfig(), "all")
     report = _effects_report(fx, full, split, effects == "all")
     # against the full set: its lanes, and its cycles (the shading unit's
     # stages differ; the cycle model replays them in milliseconds)
     full_cycles = cycles.total if full == fx else \
-        cycle_model(frame, cfg.timing, full.shade_latency).total
+        cycle_model(frame, cfg.timing, output_latency(cfg.replace(effects=full))).total
     report["vs_all"] = {"lanes": full.lane_count, "units": full.units,
                         "cycles": full_cycles, "cycles_saved": full_cycles - cycles.total}
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from arcshade.model.config import PipelineConfig
-from arcshade.model.cycles import cycle_model
+from arcshade.model.cycles import cycle_model, output_latency
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scenes import ScreenTriangles
@@ -22,7 +22,7 @@ def check(cfg, scene, tmp_path, ready=1.0):
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, sb)
     gold = golden(frame, cfg)
-    cyc = cycle_model(frame, cfg.timing, cfg.effects.shade_latency)
+    cyc = cycle_model(frame, cfg.timing, output_latency(cfg))
     res = run_pysim(frame, verts, scene.normals, cfg, gold, cyc, ready=ready, seed=3)
     if not res.bit_exact or (ready >= 1 and not res.cycle_exact):
         vcd = tmp_path / "pipeline.vcd"

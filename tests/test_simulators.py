@@ -10,7 +10,7 @@ import shutil
 
 import numpy as np
 import pytest
-from arcshade.model.cycles import cycle_model
+from arcshade.model.cycles import cycle_model, output_latency
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scenes import ScreenTriangles
@@ -40,7 +40,7 @@ def prepared(name, seed=1, count=6, cases=None):
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, WIDTH, HEIGHT, sb)
     gold = golden(frame, cfg)
-    return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing, cfg.effects.shade_latency)
+    return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing, output_latency(cfg))
 
 
 # Icarus evaluates this design at about one cycle per second in the default

@@ -1,0 +1,110 @@
+"""The normalisation unit of the classic Phong baseline: a linearly
+interpolated normal in, the unit normal out."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Signal, signed, unsigned
+from amaranth.lib import memory, stream, wiring
+from amaranth.lib.wiring import In, Out
+from arcshade.model.config import Interpolation, PipelineConfig
+from arcshade.model.fixed import Overflow
+from arcshade.model.normalise import rsqrt_plan, rsqrt_table
+
+from .fixed import fit, shift_round
+from .records import LANES, lane_pixel_layout, output_lane_layout
+
+__all__ = ["NormaliseUnit"]
+
+
+class NormaliseUnit(wiring.Component):
+    """Divides each pixel's normal by its length, word for word as
+    :func:`arcshade.model.normalise.normalise_words`, one pixel per clock.
+
+    Stages (``3 + newton_steps``, :func:`~arcshade.model.normalise.rsqrt_plan`):
+
+    1. ``s = |N|**2`` (three squares, one rounding);
+    2. the seed ``1/sqrt(s)`` from a table in a block RAM (its read is the
+       stage's register);
+    3. one stage per Newton step ``y (3 - s y**2) / 2``;
+    4. ``N y``, rounded to the normal format and saturated.
+
+    Every stage holds while the output is full and not ready.
+
+    Parameters
+    ----------
+    cfg : PipelineConfig with ``method.interpolation = "phong"``
+
+    Members
+    -------
+    i : ``In(stream.Signature(lane_pixel_layout(cfg)))`` -- state words
+    o : ``Out(stream.Signature(output_lane_layout(cfg)))`` -- unit normals
+    """
+
+    def __init__(self, cfg: PipelineConfig):
+        if cfg.method.interpolation is not Interpolation.PHONG:
+            raise ValueError("only the Phong baseline normalises")
+        self.cfg = cfg
+        super().__init__({
+            "i": In(stream.Signature(lane_pixel_layout(cfg))),
+            "o": Out(stream.Signature(output_lane_layout(cfg))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        f = self.cfg.formats
+        fs, rnd = f.state_frac, f.rounding
+        plan = rsqrt_plan(f.normal_frac, fs)
+        t = plan.table_bits
+        stages = plan.stages
+        rec = lane_pixel_layout(self.cfg)
+        square = unsigned(fs + 4)  # three squares of words below 2: exact at any input
+        seed = unsigned(fs + 2)  # 1/sqrt(s) <= 2
+
+        valid = [Signal(name=f"valid_{s}") for s in range(stages)]
+        record = [Signal(rec, name=f"pixel_{s}") for s in range(stages)]
+        s_len = [Signal(square, name=f"s_{s}") for s in range(stages)]
+        y = [Signal(seed, name=f"y_{s}") for s in range(stages)]
+        out = [Signal(signed(f.normal.width), name=f"n_{k}") for k in range(LANES)]
+
+        m.submodules.table = table = memory.Memory(shape=seed, depth=1 << t,
+                                                   init=rsqrt_table(t, fs).tolist())
+        rd = table.read_port(domain="sync")
+
+        advance = Signal()
+        m.d.comb += [
+            advance.eq(~valid[-1] | self.o.ready),
+            self.i.ready.eq(advance),
+            self.o.valid.eq(valid[-1]),
+            self.o.payload.tri.eq(record[-1].tri),
+            self.o.payload.x.eq(record[-1].x),
+            self.o.payload.y.eq(record[-1].y),
+            rd.en.eq(advance),
+            rd.addr.eq(s_len[0] >> (fs - t + 1)),
+        ]
+        m.d.comb += [self.o.payload.lanes[k].eq(out[k]) for k in range(LANES)]
+        # an index past the table (s >= 2) reads its last entry
+        with m.If((s_len[0] >> (fs + 1)) != 0):
+            m.d.comb += rd.addr.eq((1 << t) - 1)
+        m.d.comb += y[1].eq(rd.data)
+
+        with m.If(advance):
+            m.d.sync += valid[0].eq(self.i.valid)
+            m.d.sync += record[0].eq(self.i.payload)
+            for s in range(1, stages):
+                m.d.sync += [valid[s].eq(valid[s - 1]), record[s].eq(record[s - 1])]
+                m.d.sync += s_len[s].eq(s_len[s - 1])
+            n = [self.i.payload.lanes[k].as_signed() for k in range(LANES)]
+            m.d.sync += s_len[0].eq(shift_round(sum(v * v for v in n), fs, rnd))
+            three = 3 << fs
+            for j in range(plan.newton_steps):
+                src, dst = 1 + j, 2 + j
+                y2 = shift_round(y[src] * y[src], fs, rnd)
+                sy2 = shift_round(s_len[src] * y2, fs, rnd)
+                m.d.sync += y[dst].eq(shift_round(y[src] * (three - sy2), fs + 1, rnd))
+            last = stages - 2
+            lanes = record[last].lanes
+            for k in range(LANES):
+                v = shift_round(lanes[k].as_signed() * y[last], fs, rnd)
+                m.d.sync += out[k].eq(fit(shift_round(v, f.guard_bits, rnd), f.normal,
+                                          Overflow.SATURATE))
+        return m
