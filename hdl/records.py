@@ -60,7 +60,10 @@ def lanes_of(fmt: FixedFormat, count: int = LANES) -> data.ArrayLayout:
 
 def span_lanes(cfg: PipelineConfig) -> int:
     """Lanes the span unit steps: the normal's three components or the
-    effects' dot products (:mod:`arcshade.model.effects`)."""
+    effects' dot products (:mod:`arcshade.model.effects`); for the Gouraud
+    baseline the intensity alone."""
+    if cfg.method.interpolation is Interpolation.GOURAUD:
+        return 1
     return cfg.effects.lane_count
 
 

@@ -7,7 +7,6 @@ from amaranth.hdl import Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
-from arcshade.model.effects import LaneMode
 
 from .arc import ArcLogic
 from .records import LANES, diff_format, span_start_layout, state_format
@@ -280,7 +279,7 @@ class RowLogic(wiring.Component):
             if cfg.method.mode is Mode.PER_SCANLINE:
                 k = al.arc_coefficient(al.chord_x(n_left, n_right), inv.minimum_one())
             n0, d1 = al.arc_start(n_left, n_right, d_s, k, c=al.dot(n_left, n_right))
-        if cfg.effects.lanes is LaneMode.DOTS:  # the span steps N.V, not N
+        if cfg.projects_lanes:  # the span steps N.V, not N
             words = cfg.effects.lane_words(f.normal).tolist()
             n0, d1 = al.project(n0, words), al.project(d1, words)
         c1, cp = al.recurrence_coefficients(k)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from amaranth.hdl import Module, Mux, Value, signed, unsigned
 from amaranth.lib import data
-from arcshade.model.config import OFFSET_RECIP_BITS, Form, Mode, PipelineConfig
+from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 from arcshade.model.geometry import EDGE_ENDS
 
 from .arc import ArcLogic
@@ -24,14 +24,21 @@ def vertex_layout(cfg: PipelineConfig) -> data.StructLayout:
     return data.StructLayout({"x": coord, "y": coord})
 
 
+def record_lanes(cfg: PipelineConfig) -> int:
+    """Lanes of a vertex in a triangle record: the normal's three, or the
+    Gouraud baseline's one intensity."""
+    return 1 if cfg.method.interpolation is Interpolation.GOURAUD else LANES
+
+
 def triangle_layout(cfg: PipelineConfig) -> data.StructLayout:
     """A triangle record: its index, three vertices (``sfix(12,
     subpixel_bits)``) and three normals (``sfix(1, normal_frac)``, the front
-    end's rounding of unit normals)."""
+    end's rounding of unit normals), or for the Gouraud baseline three
+    intensities in the same format."""
     return data.StructLayout({
         "tri": unsigned(TRI_BITS),
         "v": data.ArrayLayout(vertex_layout(cfg), 3),
-        "n": data.ArrayLayout(lanes_of(cfg.formats.normal), 3),
+        "n": data.ArrayLayout(lanes_of(cfg.formats.normal, record_lanes(cfg)), 3),
     })
 
 
@@ -105,7 +112,10 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     # -- sort the vertices by (y, x), stably: three compare-and-swaps
     vx = [Value.cast(rec.v[k].x) for k in range(3)]
     vy = [Value.cast(rec.v[k].y) for k in range(3)]
-    nn = [[node(m, Value.cast(rec.n[k][i]).as_signed() << f.guard_bits) for i in range(LANES)]
+    # a Gouraud record's intensity is the first lane; the others are zero,
+    # so the edges' logic for them folds away
+    nn = [[node(m, Value.cast(rec.n[k][i]).as_signed() << f.guard_bits)
+           if i < record_lanes(cfg) else Value.cast(0) for i in range(LANES)]
           for k in range(3)]
     items = [(vx[k], vy[k], nn[k]) for k in range(3)]
 

@@ -276,6 +276,13 @@ class PipelineConfig:
         except WidthError as e:
             raise ConfigError(str(e)) from None
 
+    @property
+    def projects_lanes(self) -> bool:
+        """The row unit projects each span's start onto the effects'
+        dot-product lanes (the Gouraud baseline's one lane is its intensity)."""
+        return self.effects.lanes is LaneMode.DOTS and \
+            self.method.interpolation is not Interpolation.GOURAUD
+
     # ------------------------------------------------------------------
     def replace(self, **sections) -> PipelineConfig:
         """A copy with fields replaced: ``cfg.replace(formats={'guard_bits': 4})``."""

@@ -49,8 +49,11 @@ __all__ = [
     "Term",
     "all_effects",
     "scene_effects",
+    "INTENSITY_OUTPUT",
     "shade_float",
+    "shade_value",
     "shade_words",
+    "vertex_intensities",
 ]
 
 #: fraction bits of the shading weights ``255 w``
@@ -96,6 +99,8 @@ class Term:
 
     @property
     def name(self) -> str:
+        if self.kind == "intensity":
+            return "I"
         return f"N.{'L' if self.kind == 'diffuse' else 'H'}{self.light}"
 
 
@@ -174,7 +179,7 @@ class Effects:
         if not self.shade:
             return []
         kinds = {t.kind for t in self.terms}
-        return [u for u in ("ambient", "diffuse", "specular")
+        return [u for u in ("ambient", "diffuse", "specular", "intensity")
                 if (u == "ambient" and self.ambient > 0) or u in kinds]
 
     @property
@@ -324,13 +329,37 @@ def shade_words(lanes, effects: Effects, normal_frac: int, rounding: Rounding) -
     return np.clip(total, 0, (1 << INTENSITY_BITS) - 1)
 
 
-def shade_float(normals, effects: Effects) -> np.ndarray:
-    """The same terms in float64 on ``(P, 3)`` normals (normalised first):
-    ``(P,)`` float64 intensities ``floor(255 i + 1/2)`` clamped to ``[0, 255]``,
-    the reference the shading unit is measured against."""
+def shade_value(normals, effects: Effects) -> np.ndarray:
+    """The terms in float64 on ``(P, 3)`` normals (normalised first):
+    ``(P,)`` float64 ``a + sum w max(N.V, 0)**s``, unclamped."""
     n = np.asarray(normals, dtype=np.float64)
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     i = np.full(len(n), min(effects.ambient, MAX_WEIGHT))
     for t in effects.terms:
         i += min(t.weight, MAX_WEIGHT) * np.clip(n @ np.asarray(t.vector), 0.0, 1.0) ** t.power
-    return np.clip(np.floor(255.0 * i + 0.5), 0, 255)
+    return i
+
+
+def shade_float(normals, effects: Effects) -> np.ndarray:
+    """The same terms in float64 on ``(P, 3)`` normals (normalised first):
+    ``(P,)`` float64 intensities ``floor(255 i + 1/2)`` clamped to ``[0, 255]``,
+    the reference the shading unit is measured against."""
+    return np.clip(np.floor(255.0 * shade_value(normals, effects) + 0.5), 0, 255)
+
+
+#: the Gouraud baseline's output stage: its one lane is the intensity, which
+#: the shading unit scales to 8 bits (``floor(255 I + 1/2)``, clamped)
+INTENSITY_OUTPUT = Effects(True, LaneMode.DOTS, 0.0,
+                           (Term("intensity", 0, (1.0, 0.0, 0.0), 1.0, 1),))
+
+
+def vertex_intensities(normals, effects: Effects) -> np.ndarray:
+    """The Gouraud baseline's front end: ``(T, 3, 3)`` unit vertex normals
+    shaded in float64 by ``effects``' terms and clamped to ``[0, 1]``,
+    as ``(T, 3, 3)`` "normals" ``(I, 0, 0)`` for the pipeline to interpolate
+    (the front end rounds them to ``sfix(1, normal_frac)`` like normals)."""
+    n = np.asarray(normals, dtype=np.float64)
+    i = np.clip(shade_value(n.reshape(-1, 3), effects), 0.0, 1.0).reshape(n.shape[:2])
+    out = np.zeros(n.shape, dtype=np.float64)
+    out[..., 0] = i
+    return out

@@ -239,7 +239,7 @@ def golden(frame: Frame, cfg: PipelineConfig) -> GoldenResult:
     """Run a frame through the bit-accurate pipeline, with the lanes and
     shading units of ``cfg.effects``."""
     fx = cfg.effects
-    lanes = fx if fx.lanes is LaneMode.DOTS else None
+    lanes = fx if cfg.projects_lanes else None
     res = interpolate(frame, cfg.method, FixedArith(cfg), lanes)
     f = cfg.formats
     values = res.values

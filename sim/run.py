@@ -20,9 +20,19 @@ from arcshade.model.algorithm import float_method
 from arcshade.model.budget import Budget, error_budget
 from arcshade.model.config import Interpolation, PipelineConfig
 from arcshade.model.cycles import CycleReport, cycle_model, output_latency
-from arcshade.model.effects import Effects, LaneMode, all_effects, scene_effects, shade_float
+from arcshade.model.effects import (
+    INTENSITY_OUTPUT,
+    Effects,
+    LaneMode,
+    all_effects,
+    scene_effects,
+    shade_float,
+    vertex_intensities,
+)
+from arcshade.model.errors import InputError
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import GoldenResult, golden
+from arcshade.model.reference import ideal_equal_angle
 from arcshade.model.scenes import ScreenTriangles
 from arcshade.model.subdivide import subdivide
 from arcshade.model.visibility import visible
@@ -73,6 +83,19 @@ class RunResult:
     subdivision: dict = field(default_factory=dict)  # what subdivide() did
     effects: dict = field(default_factory=dict)  # what was simulated, what skipped
     gold_normals: GoldenResult | None = None  # the normal lanes, when gold steps dot lanes
+    #: (T, 3, 3) what the triangle records carry, input order: the scene's
+    #: normals, or the Gouraud baseline's vertex intensities ``(I, 0, 0)``
+    vertex_vectors: np.ndarray | None = None
+    #: the scene's shading terms (``cfg.effects`` but for Gouraud, whose
+    #: pipeline shades at the vertices and only scales at the pixels)
+    lighting: Effects | None = None
+    #: (P, 3) ideal equal-angle normals, for a run without a budget (Gouraud)
+    reference: np.ndarray | None = None
+
+    @property
+    def reference_normals(self) -> np.ndarray:
+        """(P, 3) float64 the ideal normals the reference image shades."""
+        return self.budget.reference if self.budget is not None else self.reference
 
     @property
     def normal_words(self) -> np.ndarray:
@@ -88,7 +111,8 @@ class RunResult:
 
     def report(self) -> dict:
         f = self.frame
-        b = self.budget.summary
+        # the Gouraud baseline has no normals: its error is the image's alone
+        b = self.budget.summary if self.budget is not None else {}
         return {
             "arcshade": __version__,
             "scene": {"name": self.scene.name, "width": self.scene.width,
@@ -161,12 +185,33 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     The error budget is in degrees of the normal, so when the effects step
     dot-product lanes the golden model also runs the three normal lanes for
     it (an analysis beside the simulated pipeline, timed on its own)."""
-    fx = effects_for(scene, cfg, effects)
+    fx = lighting = effects_for(scene, cfg, effects)
+    gouraud = cfg.method.interpolation is Interpolation.GOURAUD
+    if gouraud:
+        if not lighting.terms:
+            raise InputError(f"{scene.name}: method.interpolation = 'gouraud' interpolates "
+                             "shaded intensities, and the scene has no lit shading terms")
+        fx = INTENSITY_OUTPUT
     cfg = cfg.replace(effects=fx)
     scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
     sb = cfg.formats.subpixel_bits
     frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width, scene.height, sb)
     progress.done("raster")
+    if gouraud:  # the front end shades the vertices; the pipeline interpolates that
+        vectors = vertex_intensities(scene.normals, lighting)
+        frame_n = frame
+        frame = dataclasses.replace(frame, normals=vertex_intensities(frame.normals, lighting))
+        gold = golden(frame, cfg)
+        progress.done("golden")
+        reference = ideal_equal_angle(frame_n, gold.interp.row, gold.interp.x)
+        progress.done("reference")
+        cycles = cycle_model(frame, cfg.timing, output_latency(cfg))
+        progress.done("cycles")
+        report = _effects_report(fx, fx, split, effects == "all")
+        report["vertex_shading"] = lighting.describe()
+        return RunResult(scene, cfg, frame, gold, None, cycles, times=progress.times,
+                         subdivision=split, effects=report, vertex_vectors=vectors,
+                         lighting=lighting, reference=reference)
     gold = golden(frame, cfg)
     progress.done("golden")
     if fx.lanes is LaneMode.NORMAL:
@@ -191,16 +236,17 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
                         "cycles": full_cycles, "cycles_saved": full_cycles - cycles.total}
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,
                      subdivision=split, effects=report,
-                     gold_normals=None if gold_n is gold else gold_n)
+                     gold_normals=None if gold_n is gold else gold_n,
+                     vertex_vectors=scene.normals, lighting=fx)
 
 
 def _shade(normals, res: RunResult):
     """Float shading of ``(P, 3)`` normals by the run's shading terms, 8-bit
     ``(P,)``; a run without shading shows its normals as colours, ``(P, 3)``."""
-    if not res.cfg.effects.shade:
+    if not res.lighting.shade:
         n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
         return np.clip(np.floor(127.5 * (n + 1.0) + 0.5), 0, 255)
-    return shade_float(normals, res.cfg.effects)
+    return shade_float(normals, res.lighting)
 
 
 def _image(frame: Frame, row, x, values, fill=0.0):
@@ -221,7 +267,7 @@ def images(res: RunResult):
     vr, vx = row[vis], x[vis]
     own = res.gold.intensity[vis] if res.gold.intensity is not None else _shade(b.fixed[vis], res)
     shaded = _image(f, vr, vx, own)
-    reference = _image(f, vr, vx, _shade(b.reference[vis], res))
+    reference = _image(f, vr, vx, _shade(res.reference_normals[vis], res))
     covered = _image(f, vr, vx, np.ones(vr.size)) > 0
     return shaded, reference, covered
 
@@ -249,24 +295,32 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
         write_image(stage / "reference.png", reference)
         write_compare(stage / "compare.png", shaded, reference, covered,
                       f"{res.scene.name} ({res.sim['name']})")
-        write_heatmap(
-            stage / "error.png",
-            _image(f, vr, vx, b.errors["total"][vis], fill=np.nan),
-            f"total normal error, {res.scene.name} ({res.sim['name']})",
-            "degrees (fixed point vs ideal equal-angle)",
-        )
+        if b is not None:
+            write_heatmap(
+                stage / "error.png",
+                _image(f, vr, vx, b.errors["total"][vis], fill=np.nan),
+                f"total normal error, {res.scene.name} ({res.sim['name']})",
+                "degrees (fixed point vs ideal equal-angle)",
+            )
+        else:
+            write_heatmap(
+                stage / "error.png",
+                np.where(covered, np.abs(shaded - reference), np.nan),
+                f"intensity error, {res.scene.name} ({res.sim['name']})",
+                "8-bit LSBs (pipeline vs float64 shading of the ideal normals)",
+            )
+        normals = {"raw": res.normal_words.astype(np.int32), "normal": b.fixed,
+                   "algorithm": b.algorithm} if b is not None else {}
         write_npz(
             stage / "pixels.npz",
             x=x.astype(np.int32),
             y=f.raster.y[row].astype(np.int32),
             tri=f.raster.tri[row].astype(np.int32),
-            raw=res.normal_words.astype(np.int32),
             lanes=res.gold.raw.astype(np.int32),
             **({"intensity": res.gold.intensity.astype(np.uint8)}
                if res.gold.intensity is not None else {}),
-            normal=b.fixed,
-            algorithm=b.algorithm,
-            reference=b.reference,
+            **normals,
+            reference=res.reference_normals,
             cycle=res.cycles.pixel_cycle,
             visible=vis,
         )
@@ -289,7 +343,6 @@ def summary_lines(report: dict) -> list[str]:
         s = e[k]
         return f"max {s['max_deg']:.4f}  mean {s['mean_deg']:.5f}  p99 {s['p99_deg']:.4f} deg"
 
-    comp = e["approximation"]["components"]
     lines = [
         f"scene {report['scene']['name']}: {report['triangles']} triangles, "
         f"{report['pixels']} pixels, {report['rows']} rows",
@@ -297,6 +350,14 @@ def summary_lines(report: dict) -> list[str]:
         *([f"effects {report['effects']['summary']}; "
            f"units {', '.join(report['effects']['units']) or 'none'}"]
           if report.get("effects") else []),
+    ]
+    il = e.get("intensity_lsb")
+    if il is not None:
+        lines.append(f"intensity      max {il['max']:.0f}  mean {il['mean']:.4f} LSB")
+    if "approximation" not in e:  # the Gouraud baseline: no normals
+        return lines + ([f"bit exact: {report['bit_exact']}"] if "bit_exact" in report else [])
+    comp = e["approximation"]["components"]
+    lines += [
         f"approximation  {stat('approximation')}",
         *(f"  {k:<14} {stat_c}" for k, stat_c in (
             (k, f"max {comp[k]['max_deg']:.4f}  mean {comp[k]['mean_deg']:.5f} deg")
