@@ -15,7 +15,7 @@ from .span_recurrence import SpanRecurrence
 from .timed_queue import TimedQueue
 from .triangle_setup import assign, setup_layout, triangle_layout, triangle_setup
 
-__all__ = ["TriangleSetup", "Pipeline"]
+__all__ = ["TriangleSetup", "Pipeline", "PixelUnits", "pixel_units"]
 
 
 class TriangleSetup(wiring.Component):
@@ -95,21 +95,50 @@ class Pipeline(wiring.Component):
         m.submodules.rows = rows = RowUnit(cfg, self.width, self.height)
         m.submodules.row_queue = rq = TimedQueue(span_start_layout(cfg), t.row_fifo,
                                                  t.row_latency - 1, free_on_read=False)
-        m.submodules.spans = spans = SpanRecurrence(cfg)
         wiring.connect(m, wiring.flipped(self.i), setup.i)
         wiring.connect(m, setup.o, sq.i)
         wiring.connect(m, sq.o, rows.i)
         wiring.connect(m, rows.o, rq.i)
-        wiring.connect(m, rq.o, spans.i)
-        lanes = spans.o
-        if cfg.method.interpolation is Interpolation.PHONG:
-            m.submodules.normalise = normalise = NormaliseUnit(cfg)
-            wiring.connect(m, lanes, normalise.i)
-            lanes = normalise.o
-        if cfg.effects.shade:
-            m.submodules.shading = shading = ShadingUnit(cfg)
-            wiring.connect(m, lanes, shading.i)
-            wiring.connect(m, shading.o, wiring.flipped(self.o))
-        else:
-            wiring.connect(m, lanes, wiring.flipped(self.o))
+        pixel_units(m, cfg, rq.o, wiring.flipped(self.o))
+        return m
+
+
+def pixel_units(m: Module, cfg: PipelineConfig, spans_in, pixels_out) -> None:
+    """The per-pixel end of the pipeline, into ``m``: the span unit, for the
+    Phong baseline the normalisation unit, and when ``cfg.effects`` shade the
+    shading unit, from span starts ``spans_in`` to pixel records ``pixels_out``."""
+    m.submodules.spans = spans = SpanRecurrence(cfg)
+    wiring.connect(m, spans_in, spans.i)
+    lanes = spans.o
+    if cfg.method.interpolation is Interpolation.PHONG:
+        m.submodules.normalise = normalise = NormaliseUnit(cfg)
+        wiring.connect(m, lanes, normalise.i)
+        lanes = normalise.o
+    if cfg.effects.shade:
+        m.submodules.shading = shading = ShadingUnit(cfg)
+        wiring.connect(m, lanes, shading.i)
+        lanes = shading.o
+    wiring.connect(m, lanes, pixels_out)
+
+
+class PixelUnits(wiring.Component):
+    """:func:`pixel_units` on its own: what every pixel passes through after
+    the row unit (for synthesis: the part that runs one pixel per clock).
+
+    Members
+    -------
+    i : ``In(stream.Signature(span_start_layout(cfg)))`` -- span starts
+    o : ``Out(stream.Signature(pixel_layout(cfg)))`` -- pixel records
+    """
+
+    def __init__(self, cfg: PipelineConfig):
+        self.cfg = cfg
+        super().__init__({
+            "i": In(stream.Signature(span_start_layout(cfg))),
+            "o": Out(stream.Signature(pixel_layout(cfg))),
+        })
+
+    def elaborate(self, platform):
+        m = Module()
+        pixel_units(m, self.cfg, wiring.flipped(self.i), wiring.flipped(self.o))
         return m

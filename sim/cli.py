@@ -76,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
     sy.add_argument("--speed", type=int, default=6, help="ECP5 speed grade: 6, 7 or 8 "
                     "(default 6)")
     sy.add_argument("--block", default="pipeline",
-                    help="pipeline (default), or one block: setup, rows, spans, shading")
+                    help="pipeline (default), or one block: setup, rows, spans, pixels (the span "
+                    "unit and the units after it), shading")
     sy.add_argument("--width", type=int, default=256, help="screen width (default 256)")
     sy.add_argument("--height", type=int, default=256, help="screen height (default 256)")
     sy.add_argument("--out", metavar="DIR", type=Path, default=Path("out/synth"),
@@ -91,9 +92,11 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--grid", default="reduced", help="reduced (default; minutes) or full")
     sw.add_argument("--config", metavar="FILE.toml", type=Path,
                     help="the base configuration (default: the built-in one)")
-    sw.add_argument("--synth", choices=["spans"], default=None,
-                    help="also synthesise each point's span unit on the ECP5 (minutes per "
-                         "point, cached): area, fmax and time per frame")
+    sw.add_argument("--synth", choices=["spans", "pixels"], default=None,
+                    help="also synthesise each point's span unit (spans), or the span unit "
+                         "and the units after it (pixels: the baselines' normalisation and "
+                         "the shading) on the ECP5 (minutes per point, cached): area, fmax "
+                         "and time per frame")
     sw.add_argument("--jobs", type=int, default=1, help="points in parallel processes")
     sw.add_argument("--dask", metavar="ADDRESS", help="run the points on this Dask "
                     "distributed scheduler instead (tcp://host:8786)")
@@ -159,7 +162,7 @@ def _cmd_run(args) -> int:
             say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, about "
                 f"{res.cycles.total / 3 / 60:.0f} min (use a small --triangles file)")
         sb = cfg.formats.subpixel_bits
-        co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.scene.normals,
+        co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.vertex_vectors,
                      res.cfg, res.gold, res.cycles, progress=say)
         progress.done(args.sim)
         res.sim = {"name": args.sim, "cycle_exact": co.cycle_exact}
@@ -263,9 +266,11 @@ def _cmd_sweep(args) -> int:
 
     def tick(done, total, row):
         if not args.quiet:
-            print(f"  [{done}/{total}] {row['scene']} {row['point']}: "
-                  f"{row['error_max_deg']:.4f} deg, {row['error_max_lsb']:.3f} LSB, "
-                  f"{row['cycles']} cycles", file=sys.stderr, flush=True)
+            normal = "no normals" if row["error_max_deg"] is None else \
+                f"{row['error_max_deg']:.4f} deg, {row['error_max_lsb']:.3f} LSB"
+            print(f"  [{done}/{total}] {row['scene']} {row['point']}: {normal}, image "
+                  f"{row['image_error_max_lsb']:.0f} LSB, {row['cycles']} cycles",
+                  file=sys.stderr, flush=True)
 
     rows = run_sweep(pts, args.jobs, args.dask, tick)
     names = write_sweep(rows, args.out)

@@ -144,7 +144,19 @@ def effects_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene
     """The effects a run elaborates: a configuration's own ``[effects]``
     table when it has one, else derived from ``scene`` (``which="scene"``)
     or the full set (``"all"``)."""
-    if cfg.effects != Effects():
+    fx = lighting_for(scene, cfg, which)
+    if cfg.method.interpolation is Interpolation.GOURAUD:
+        if not fx.terms:
+            raise InputError(f"{scene.name}: method.interpolation = 'gouraud' interpolates "
+                             "shaded intensities, and the scene has no lit shading terms")
+        return INTENSITY_OUTPUT
+    return fx
+
+
+def lighting_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene") -> Effects:
+    """The scene's shading terms as :func:`effects_for` derives them; for
+    the Gouraud baseline, what its front end shades the vertices with."""
+    if cfg.effects != Effects() and cfg.effects != INTENSITY_OUTPUT:
         return cfg.effects
     fx = all_effects(scene) if which == "all" else scene_effects(scene)
     if cfg.method.interpolation is Interpolation.PHONG and fx.lanes is LaneMode.DOTS:
@@ -185,13 +197,9 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     The error budget is in degrees of the normal, so when the effects step
     dot-product lanes the golden model also runs the three normal lanes for
     it (an analysis beside the simulated pipeline, timed on its own)."""
-    fx = lighting = effects_for(scene, cfg, effects)
+    fx = effects_for(scene, cfg, effects)
+    lighting = lighting_for(scene, cfg, effects)
     gouraud = cfg.method.interpolation is Interpolation.GOURAUD
-    if gouraud:
-        if not lighting.terms:
-            raise InputError(f"{scene.name}: method.interpolation = 'gouraud' interpolates "
-                             "shaded intensities, and the scene has no lit shading terms")
-        fx = INTENSITY_OUTPUT
     cfg = cfg.replace(effects=fx)
     scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
     sb = cfg.formats.subpixel_bits

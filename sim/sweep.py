@@ -39,6 +39,8 @@ KNOBS = {
     "setup": ("method", "setup"),
     "form": ("method", "form"),
     "subdivide_below": ("method", "subdivide_below"),
+    # the baselines (docs/baselines.md), each stepped per scanline
+    "interpolation": ("method", "interpolation"),
 }
 
 #: named grids: the values each knob takes, one knob at a time around the base
@@ -49,6 +51,7 @@ GRIDS = {
         "guard_bits": [2, 8],
         "mode": ["per-triangle", "per-scanline"],
         "form": ["difference", "direct"],
+        "interpolation": ["phong", "gouraud"],
     },
     # for --synth spans: the widths that change the span unit (each point is
     # minutes of synthesis, cached)
@@ -65,13 +68,14 @@ GRIDS = {
         "setup": ["paper", "corrected"],
         "form": ["difference", "direct"],
         "subdivide_below": ["none", 0.9, 0.77, 0.5],
+        "interpolation": ["phong", "gouraud"],
     },
 }
 
 SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"
 
 #: bump when a point's measurement changes, to invalidate cached rows
-ROW_VERSION = 2
+ROW_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,8 @@ class Point:
     knob, value : the knob varied and its value (``"base"``, ``None`` for the
         base configuration itself)
     base : the base configuration, as :meth:`PipelineConfig.to_dict`
-    synth : ``"spans"`` to synthesise the span unit, or ``None``
+    synth : ``"spans"`` to synthesise the span unit, ``"pixels"`` the span
+        unit and the units after it, or ``None``
     """
 
     scene: str
@@ -98,6 +103,8 @@ class Point:
         section, key = KNOBS[self.knob]
         if self.knob == "subdivide_below" and self.value == "none":
             return cfg.replace(method={"subdivide_depth": 0})
+        if self.knob == "interpolation" and self.value != "arc":
+            return cfg.replace(method={"interpolation": self.value, "mode": "per-scanline"})
         return cfg.replace(**{section: {key: self.value}})
 
     @property
@@ -114,12 +121,13 @@ def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None) ->
     b = base.to_dict()
     for scene in scenes:
         path = _scene_path(scene)
+        lit = _lit(path)
         out.append(Point(str(path), "base", None, b, synth))
         for knob, values in GRIDS[grid].items():
             section, key = KNOBS[knob]
             for v in values:
-                if b[section][key] == v:
-                    continue
+                if b[section][key] == v or (v == "gouraud" and not lit):
+                    continue  # the base itself; Gouraud needs lights to shade the vertices
                 p = Point(str(path), knob, v, b, synth)
                 try:
                     p.config().validate(f"--grid {grid}: {p.label}")
@@ -139,6 +147,12 @@ def _scene_path(scene: str) -> Path:
     if not p.is_file():
         raise InputError(f"--scenes: {scene}: no such scene file or example scene")
     return p.resolve()
+
+
+def _lit(path: Path) -> bool:
+    from arcshade.model.scene_file import load_scene
+
+    return len(load_scene(path).lights) > 0
 
 
 def _key(point: Point) -> str:
@@ -169,7 +183,12 @@ def _measure(point: Point) -> dict:
     sc = load_scene(point.scene)
     scene, _ = screen_triangles(sc)
     res = simulate(scene, cfg, Progress(quiet=True))
-    e = res.budget.summary
+    # the Gouraud baseline has no normals: its error is the image's alone
+    e = res.budget.summary if res.budget is not None else None
+
+    def deg(part, stat):
+        return e[part][stat] if e is not None else None
+
     lsb = intensity_error(*images(res))
     f, m = cfg.formats, cfg.method
     row = {
@@ -180,14 +199,15 @@ def _measure(point: Point) -> dict:
         "normal_frac": f.normal_frac, "guard_bits": f.guard_bits, "coef_bits": f.coef_bits,
         "mode": m.mode.value, "setup": m.setup.value, "form": m.form.value,
         "subdivide_below": "none" if m.subdivide_depth == 0 else m.subdivide_below,
+        "interpolation": m.interpolation.value,
         "lanes": res.cfg.effects.lane_count,
-        "error_max_deg": e["total"]["max_deg"],
-        "error_p99_deg": e["total"]["p99_deg"],
-        "quantisation_max_deg": e["quantisation"]["max_deg"],
-        "approximation_max_deg": e["approximation"]["max_deg"],
+        "error_max_deg": deg("total", "max_deg"),
+        "error_p99_deg": deg("total", "p99_deg"),
+        "quantisation_max_deg": deg("quantisation", "max_deg"),
+        "approximation_max_deg": deg("approximation", "max_deg"),
         # what the normal's worst error can move a unit-weight diffuse term
         # by, in 8-bit LSBs: |dN.L| <= 2 sin(theta / 2) <= theta
-        "error_max_lsb": normal_error_lsb(e["total"]["max_deg"]),
+        "error_max_lsb": None if e is None else normal_error_lsb(deg("total", "max_deg")),
         "image_error_max_lsb": lsb["max"],
         "image_error_mean_lsb": lsb["mean"],
         "cycles": res.cycles.total,
@@ -284,7 +304,7 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
     points, what each knob buys and costs, the cheapest point within
     ``max_lsb`` and per-triangle against per-scanline."""
     timed = all("frame_us" in r for r in rows)
-    cost_name = "span unit LUT4" if timed else "word bits (normal + guard + coef)"
+    cost_name = f"{_block_name(rows)} LUT4" if timed else "word bits (normal + guard + coef)"
     cost = _area
 
     cols = ["point", "error_max_deg", "error_p99_deg", "quantisation_max_deg", "error_max_lsb",
@@ -307,14 +327,28 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
         base = next((r for r, _ in sel if r["point"] == "base"), None)
         lines.append("")
         if base is not None:
-            for knob in dict.fromkeys(r["knob"] for r, _ in sel if r["knob"] != "base"):
+            for knob in dict.fromkeys(r["knob"] for r, _ in sel
+                                      if r["knob"] not in ("base", "interpolation")):
                 pts = [base] + [r for r, _ in sel if r["knob"] == knob]
                 pts.sort(key=lambda r, k=knob: (isinstance(r[k], str), r[k]))
                 text = "; ".join(f"{r['point']}: {r['error_max_deg']:.4g} deg"
                                  + (f", {r['frame_us']:.1f} us" if timed else "")
                                  for r in pts)
                 lines.append(f"- **{knob}**: {text}.")
-        ok = [r for r, _ in sel if r["error_max_lsb"] <= max_lsb]
+        baselines = [r for r, _ in sel if r["knob"] == "interpolation"]
+        if base is not None and baselines:
+            text = "; ".join(
+                f"{r['interpolation']}: {r['image_error_max_lsb']:.0f} LSB max, "
+                f"{r['image_error_mean_lsb']:.3f} mean"
+                + (f", {r['error_max_deg']:.4g} deg" if r["error_max_deg"] is not None else "")
+                + f", {r['cycles']} cycles"
+                + (f", {r['lut4']} LUT4, {r['mult18x18d']} multipliers, "
+                   f"{r['fmax_mhz']:.1f} MHz, {r['frame_us']:.1f} us" if timed else "")
+                for r in [base] + baselines)
+            lines.append(f"- **baselines** (the shaded image against float64 shading of the "
+                         f"ideal normals): {text}.")
+        ok = [r for r, _ in sel if r["error_max_lsb"] is not None
+              and r["error_max_lsb"] <= max_lsb]
         if ok:
             best = min(ok, key=cost)
             lines.append(f"- **Cheapest within {max_lsb} LSB**: {best['point']} "
@@ -334,6 +368,11 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
                             if timed else "") + ".")
         lines.append("")
     return "\n".join(lines)
+
+
+def _block_name(rows) -> str:
+    block = rows[0].get("synth_block") if rows else None
+    return "span unit" if block == "spans" else "span, normalisation and shading units"
 
 
 def _cell(v) -> str:
@@ -360,9 +399,15 @@ def _pareto_flags(rows):
     for scene in dict.fromkeys(r["scene"] for r in rows):
         idx = [i for i, r in enumerate(rows) if r["scene"] == scene]
         sub = [rows[i] for i in idx]
-        flags[idx] = pareto([r["error_max_deg"] for r in sub], [_time(r) for r in sub],
-                            [_area(r) for r in sub])
+        flags[idx] = pareto([_error(r) for r in sub], [_time(r) for r in sub],
+                            [_area(r) for r in sub]) & np.isfinite([_error(r) for r in sub])
     return flags
+
+
+def _error(r) -> float:
+    """The total normal error, max (deg); infinite for the Gouraud baseline,
+    which has no normals (its rows stay off the fronts)."""
+    return np.inf if r["error_max_deg"] is None else float(r["error_max_deg"])
 
 
 def _plot(path: Path, rows: list[dict], scene: str) -> None:
@@ -371,13 +416,15 @@ def _plot(path: Path, rows: list[dict], scene: str) -> None:
     from .outputs import _plt
 
     plt = _plt()
+    rows = [r for r in rows if r["error_max_deg"] is not None]  # Gouraud: no normals
     synth = all("frame_us" in r for r in rows)
     err = np.array([r["error_max_deg"] for r in rows])
     axes_of = [
         (np.array([_time(r) for r in rows]),
-         "time per frame (us: cycles / fmax of the span unit)" if synth else "cycles per frame"),
+         f"time per frame (us: cycles / fmax of the {_block_name(rows)})" if synth
+         else "cycles per frame"),
         (np.array([_area(r) for r in rows]),
-         "span unit LUT4" if synth else "word bits (normal + guard + coef)"),
+         f"{_block_name(rows)} LUT4" if synth else "word bits (normal + guard + coef)"),
     ]
     fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.8), dpi=100)
     knobs = list(dict.fromkeys(r["knob"] for r in rows))

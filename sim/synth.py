@@ -26,7 +26,7 @@ __all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component", "w
 
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
 #: the pipeline, or one of its blocks on its own
-BLOCKS = ("pipeline", "setup", "rows", "spans", "shading")
+BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading")
 SPEEDS = (6, 7, 8)
 #: the clock constraint handed to nextpnr: above any reachable fmax, so that
 #: it optimises for speed and reports what it achieved
@@ -68,6 +68,10 @@ def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
         from arcshade.hdl.span_recurrence import SpanRecurrence
 
         return SpanRecurrence(cfg)
+    if block == "pixels":  # the span unit and what follows it: normalisation, shading
+        from arcshade.hdl.pipeline import PixelUnits
+
+        return PixelUnits(cfg)
     if block == "shading":
         from arcshade.hdl.shading_unit import ShadingUnit
 
@@ -258,7 +262,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         "screen": {"width": width, "height": height},
         **design["cells"],
         "fmax_mhz": round(fmax, 2),
-        "mpixel_per_s": round(fmax, 2) if block in ("pipeline", "spans") else None,
+        "mpixel_per_s": round(fmax, 2) if block in ("pipeline", "spans", "pixels") else None,
         "dsp_limit_mhz": round(limit, 2),
         "fmax_over_dsp_limit": round(fmax / limit, 3),
         "critical_path": design["critical_path"],
