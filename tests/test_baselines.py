@@ -111,7 +111,8 @@ def test_gouraud_vertex_intensities_come_through_unchanged():
     assert gold.raw.shape[1] == 1
     i = fx.ambient + fx.terms[0].weight * fx.terms[0].vector[2]
     assert set(gold.intensity.tolist()) == {int(np.floor(255 * i + 0.5))}
-    assert np.array_equal(gold.intensity, shade_words(gold.raw, INTENSITY_OUTPUT, 15, Rounding.HALF_UP))
+    want = shade_words(gold.raw, INTENSITY_OUTPUT, 15, Rounding.HALF_UP)
+    assert np.array_equal(gold.intensity, want)
 
 
 def test_baselines_step_each_span_by_its_own_length():
