@@ -8,7 +8,7 @@ from amaranth.lib import memory, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import Interpolation, PipelineConfig
 from arcshade.model.fixed import Overflow
-from arcshade.model.normalise import rsqrt_plan, rsqrt_table
+from arcshade.model.normalise import NEWTON_STAGES, rsqrt_plan, rsqrt_table
 
 from .fixed import fit, shift_round
 from .records import LANES, lane_pixel_layout, output_lane_layout
@@ -20,12 +20,13 @@ class NormaliseUnit(wiring.Component):
     """Divides each pixel's normal by its length, word for word as
     :func:`arcshade.model.normalise.normalise_words`, one pixel per clock.
 
-    Stages (``3 + newton_steps``, :func:`~arcshade.model.normalise.rsqrt_plan`):
+    Stages (``3 + 3 newton_steps``, :func:`~arcshade.model.normalise.rsqrt_plan`):
 
     1. ``s = |N|**2`` (three squares, one rounding);
     2. the seed ``1/sqrt(s)`` from a table in a block RAM (its read is the
        stage's register);
-    3. one stage per Newton step ``y (3 - s y**2) / 2``;
+    3. per Newton step three stages, one product each: ``y**2``, ``s y**2``
+       and ``y (3 - s y**2) / 2``;
     4. ``N y``, rounded to the normal format and saturated.
 
     Every stage holds while the output is full and not ready.
@@ -64,6 +65,7 @@ class NormaliseUnit(wiring.Component):
         record = [Signal(rec, name=f"pixel_{s}") for s in range(stages)]
         s_len = [Signal(square, name=f"s_{s}") for s in range(stages)]
         y = [Signal(seed, name=f"y_{s}") for s in range(stages)]
+        prod = [Signal(unsigned(fs + 4), name=f"p_{s}") for s in range(stages)]
         out = [Signal(signed(f.normal.width), name=f"n_{k}") for k in range(LANES)]
 
         m.submodules.table = table = memory.Memory(shape=seed, depth=1 << t,
@@ -97,10 +99,13 @@ class NormaliseUnit(wiring.Component):
             m.d.sync += s_len[0].eq(shift_round(sum(v * v for v in n), fs, rnd))
             three = 3 << fs
             for j in range(plan.newton_steps):
-                src, dst = 1 + j, 2 + j
-                y2 = shift_round(y[src] * y[src], fs, rnd)
-                sy2 = shift_round(s_len[src] * y2, fs, rnd)
-                m.d.sync += y[dst].eq(shift_round(y[src] * (three - sy2), fs + 1, rnd))
+                # one product per stage: y**2, then s y**2, then y (3 - s y**2) / 2
+                a = 1 + NEWTON_STAGES * j
+                m.d.sync += [y[a + 1].eq(y[a]), y[a + 2].eq(y[a + 1])]
+                m.d.sync += prod[a + 1].eq(shift_round(y[a] * y[a], fs, rnd))
+                m.d.sync += prod[a + 2].eq(shift_round(s_len[a + 1] * prod[a + 1], fs, rnd))
+                m.d.sync += y[a + 3].eq(shift_round(y[a + 2] * (three - prod[a + 2]), fs + 1,
+                                                    rnd))
             last = stages - 2
             lanes = record[last].lanes
             for k in range(LANES):

@@ -28,7 +28,7 @@ import numpy as np
 from .fixed import Rounding, shift_round
 
 __all__ = ["RsqrtPlan", "rsqrt_plan", "rsqrt_table", "normalise_words", "normalise_float",
-           "NORMALISE_STAGES_FIXED"]
+           "NORMALISE_STAGES_FIXED", "NEWTON_STAGES"]
 
 #: the squared lengths the table is sized for: ``[1/3, 1]`` (see the module
 #: docstring) with margin for the input and stepping roundings
@@ -38,6 +38,8 @@ MAX_TABLE_BITS = 12
 #: pipeline stages besides the Newton steps: the squared length, the table
 #: read and the final products
 NORMALISE_STAGES_FIXED = 3
+#: pipeline stages per Newton step: one per product
+NEWTON_STAGES = 3
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ class RsqrtPlan:
     @property
     def stages(self) -> int:
         """Cycles the unit adds to every pixel."""
-        return NORMALISE_STAGES_FIXED + self.newton_steps
+        return NORMALISE_STAGES_FIXED + NEWTON_STAGES * self.newton_steps
 
 
 def _seed_error(table_bits: int, state_frac: int) -> float:

@@ -5,6 +5,7 @@ float method, the RTL and the run."""
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from arcshade.model.effects import INTENSITY_OUTPUT, shade_words, vertex_intensi
 from arcshade.model.fixed import Rounding
 from arcshade.model.geometry import Frame
 from arcshade.model.normalise import (
+    NEWTON_STAGES,
     NORMALISE_STAGES_FIXED,
     normalise_words,
     rsqrt_plan,
@@ -66,7 +68,7 @@ def test_the_plan_meets_its_target():
     for nf in range(4, 29):
         p = rsqrt_plan(nf, min(nf + 8, 28))
         assert p.length_error <= 2.0 ** -(nf + 2)
-        assert p.stages == NORMALISE_STAGES_FIXED + p.newton_steps
+        assert p.stages == NORMALISE_STAGES_FIXED + NEWTON_STAGES * p.newton_steps
     table = rsqrt_table(10, 23)
     assert table[511] == round(2.0**23 / np.sqrt(511.5 / 512))  # the bin just below s = 1
     assert table[0] == 2 << 23  # held at 1/sqrt(1/4)
@@ -180,3 +182,20 @@ def test_gouraud_refuses_an_unlit_scene(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no lit shading terms" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.skipif(shutil.which("verilator") is None, reason="verilator not installed")
+@pytest.mark.parametrize("kind", ["phong", "gouraud"])
+def test_the_baselines_verilog_is_bit_and_cycle_exact_in_verilator(kind, tmp_path):
+    """The generated Verilog (the normalisation unit's table as a memory
+    with its initial contents) on a lit scene: every pixel and cycle."""
+    scene = tmp_path / "s.toml"
+    scene.write_text('[mesh]\nbuiltin = "sphere"\n[camera]\nwidth = 40\nheight = 40\n'
+                     '[[lights]]\ndirection = [0.3, 0.4, 0.85]\n'
+                     '[material]\ndiffuse = 0.8\nspecular = 0.3\nshininess = 8\n')
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--config", str(_config(tmp_path, kind)),
+                 "--sim", "verilator", "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["bit_exact"] is True and rep["sim"]["cycle_exact"] is True
+    assert rep["pixels"] > 1000
