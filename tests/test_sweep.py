@@ -33,7 +33,7 @@ def test_reduced_sweep_writes_its_tables_and_plots(tmp_path):
                  "--out", str(out), "-q"]) == 0
     rows = json.loads((out / "sweep.json").read_text())["rows"]
     per_scene = len(sweep.points(["sphere"], "reduced", PipelineConfig()))
-    assert per_scene == 6  # the base, and the grid's values other than the base's
+    assert per_scene == 8  # the base, and the grid's values other than the base's
     assert len(rows) == 2 * per_scene
     with open(out / "sweep.csv", newline="") as f:
         table = list(csv.DictReader(f))
@@ -54,6 +54,15 @@ def test_reduced_sweep_writes_its_tables_and_plots(tmp_path):
     narrow = next(r for r in rows if r["scene"] == "sphere" and r["point"] == "normal_frac=10")
     assert narrow["error_max_deg"] > 2 * base["error_max_deg"]
     assert narrow["cycles"] == base["cycles"]
+    # the baselines: Phong has the normal error, Gouraud only the image's, and
+    # shades worse than the method (at the vertices); both are in the report
+    phong = next(r for r in rows if r["scene"] == "sphere" and r["point"] == "interpolation=phong")
+    gouraud = next(r for r in rows
+                   if r["scene"] == "sphere" and r["point"] == "interpolation=gouraud")
+    assert phong["error_max_deg"] > 0 and phong["mode"] == "per-scanline"
+    assert gouraud["error_max_deg"] is None
+    assert gouraud["image_error_max_lsb"] > base["image_error_max_lsb"]
+    assert report.count("**baselines**") == 2
 
 
 def test_a_repeated_sweep_measures_nothing(small_grid, tmp_path, monkeypatch):
