@@ -9,7 +9,7 @@ three Amaranth values in the state format.
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Mux, Value, signed
+from amaranth.hdl import Const, Module, Mux, Value, signed
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import shift_round
@@ -164,7 +164,12 @@ class ArcLogic:
 
     # -- the recurrence's first values -------------------------------------
     def product(self, n, coef):
-        """The loop's multiply, per lane: ``N * mant`` (or ``N * 2c``)."""
+        """The loop's multiply, per lane: ``N * mant`` (or ``N * 2c``). The
+        baselines' ``k`` is zero, so theirs is a constant: no multiplier."""
+        if self.cfg.method.linear:
+            if self.form is Form.DIRECT:  # 2c = 2: the product is N 2**(Fs + 1)
+                return [self.node(Value.cast(n[i]) << (self.fs + 1)) for i in range(len(n))]
+            return [Const(0) for _ in n]
         factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
         return [self.node(n[i] * factor) for i in range(len(n))]
 

@@ -199,3 +199,10 @@ def test_the_baselines_verilog_is_bit_and_cycle_exact_in_verilator(kind, tmp_pat
     rep = json.loads((out / "report.json").read_text())
     assert rep["bit_exact"] is True and rep["sim"]["cycle_exact"] is True
     assert rep["pixels"] > 1000
+
+
+def test_a_straight_line_in_the_direct_form_with_four_phases(tmp_path):
+    """``2c = 2`` exactly: the direct form's loop product is a shift, the
+    four interleaved phases step ``4 D`` (cycle exact)."""
+    cfg = PHONG.replace(method={"form": "direct", "lookahead": 4})
+    check(cfg, stream(64, 28, False, seed=6, count=4), tmp_path)
