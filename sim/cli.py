@@ -15,6 +15,7 @@ from pathlib import Path
 from arcshade.model.config import PipelineConfig
 from arcshade.model.errors import InputError
 from arcshade.model.scenes import load_triangles
+from arcshade.sim.examples import scene_path
 
 from arcshade import __version__
 
@@ -31,8 +32,10 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser("run", help="run a scene or a triangle stream through the pipeline")
-    run.add_argument("scene", nargs="?", metavar="SCENE.toml", type=Path,
-                     help="a scene file (docs/scenes.md; default: the built-in sphere scene)")
+    run.add_argument("scene", nargs="?", metavar="SCENE", type=Path,
+                     help="a scene file (docs/scenes.md) or an example's name (sphere, vase, "
+                          "icosahedron, normals, two-lights; default: the built-in sphere "
+                          "scene)")
     run.add_argument("--triangles", metavar="FILE.json", type=Path,
                      help="screen-space triangles (default: the built-in sphere scene)")
     run.add_argument("--config", metavar="FILE.toml", type=Path,
@@ -130,7 +133,7 @@ def _cmd_run(args) -> int:
     if args.scene and args.triangles:
         raise InputError(f"{args.scene}: give a scene file or --triangles, not both")
     if args.scene:
-        sc = load_scene(args.scene)
+        sc = load_scene(scene_path(args.scene))
         scene, front_end = screen_triangles(sc)
         if cfg is None:
             cfg = sc.config
@@ -200,7 +203,7 @@ def _design(args) -> PipelineConfig:
 
         from .run import effects_for
 
-        sc = load_scene(args.scene)
+        sc = load_scene(scene_path(args.scene, "--scene"))
         scene, _ = screen_triangles(sc)
         cfg = cfg or sc.config or PipelineConfig()
         args.width, args.height = scene.width, scene.height

@@ -72,8 +72,6 @@ GRIDS = {
     },
 }
 
-SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"
-
 #: bump when a point's measurement changes, to invalidate cached rows
 ROW_VERSION = 3
 
@@ -138,15 +136,9 @@ def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None) ->
 
 
 def _scene_path(scene: str) -> Path:
-    """A scene file, or an example's name: ``scenes/NAME.toml`` in the working
-    folder, else beside the package's source."""
-    p = Path(scene)
-    if p.suffix != ".toml":
-        p = next((d / f"{scene}.toml" for d in (Path("scenes"), SCENE_DIR)
-                  if (d / f"{scene}.toml").is_file()), p)
-    if not p.is_file():
-        raise InputError(f"--scenes: {scene}: no such scene file or example scene")
-    return p.resolve()
+    from .examples import scene_path
+
+    return scene_path(scene, "--scenes")
 
 
 def _lit(path: Path) -> bool:

@@ -239,3 +239,20 @@ def test_outputs_are_byte_identical_across_runs_and_simulators(tmp_path):
             assert (out / png).read_bytes() == (first / png).read_bytes()
     for out in outs[2:]:
         assert json.loads((out / "report.json").read_text())["bit_exact"] is True
+
+
+def test_example_scenes_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
+    """``arcshade run vase`` outside a checkout: the examples are installed
+    with the package (package data ``arcshade/scenes``); an unknown name is
+    one line listing them."""
+    from arcshade.sim.examples import example_names
+
+    monkeypatch.chdir(tmp_path)
+    assert {"sphere", "vase", "icosahedron", "normals", "two-lights"} <= set(example_names())
+    assert main(["run", "icosahedron", "--out", str(tmp_path / "out"), "-q"]) == 0
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["scene"]["name"] == "icosahedron"
+    assert main(["run", "teapot", "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "examples: icosahedron, normals" in err[0]
+    assert not (tmp_path / "bad").exists()
