@@ -307,7 +307,9 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
              "a unit-weight diffuse term. Cost: " + cost_name + "." + (
                  "" if timed else " Without synthesis every point takes the same cycles per "
                  "frame (the pipeline steps one pixel per clock whatever the widths), so the "
-                 "widths' price is area and clock rate: run with --synth spans."), ""]
+                 "widths' price is area and clock rate: run with --synth spans. The "
+                 "baselines' extra units (Phong's normalisation) are not word bits, so "
+                 "without synthesis their points are shown but not ranked."), ""]
     flags = _pareto_flags(rows)
     for scene in dict.fromkeys(r["scene"] for r in rows):
         sel = [(r, f) for r, f in zip(rows, flags, strict=True) if r["scene"] == scene]
@@ -397,9 +399,12 @@ def _pareto_flags(rows):
 
 
 def _error(r) -> float:
-    """The total normal error, max (deg); infinite for the Gouraud baseline,
-    which has no normals (its rows stay off the fronts)."""
-    return np.inf if r["error_max_deg"] is None else float(r["error_max_deg"])
+    """The total normal error, max (deg), of a point the fronts compare:
+    infinite for the Gouraud baseline, which has no normals, and without
+    synthesis for both baselines, whose extra units word bits do not count."""
+    if r["error_max_deg"] is None or (r["interpolation"] != "arc" and "lut4" not in r):
+        return np.inf
+    return float(r["error_max_deg"])
 
 
 def _plot(path: Path, rows: list[dict], scene: str) -> None:
@@ -420,8 +425,9 @@ def _plot(path: Path, rows: list[dict], scene: str) -> None:
     ]
     fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.8), dpi=100)
     knobs = list(dict.fromkeys(r["knob"] for r in rows))
+    ranked = np.isfinite([_error(r) for r in rows])
     for ax, (cost, label) in zip(axes, axes_of, strict=True):
-        front = pareto(cost, err)
+        front = pareto(cost, np.where(ranked, err, np.inf)) & ranked
         for k, knob in enumerate(knobs):
             sel = np.array([r["knob"] == knob for r in rows])
             ax.scatter(cost[sel], err[sel], s=26, label=knob, color=f"C{k % 10}", zorder=3)
