@@ -59,6 +59,7 @@ GRIDS = {
         "normal_frac": [10, 12, 18],
         "guard_bits": [2],
         "coef_bits": [14, 24],
+        "interpolation": ["phong", "gouraud"],
     },
     "full": {
         "normal_frac": [8, 10, 12, 13, 14, 15, 16, 18, 20],
