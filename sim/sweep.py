@@ -337,7 +337,7 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
                 f"{r['image_error_mean_lsb']:.3f} mean"
                 + (f", {r['error_max_deg']:.4g} deg" if r["error_max_deg"] is not None else "")
                 + f", {r['cycles']} cycles"
-                + (f", {r['lut4']} LUT4, {r['mult18x18d']} multipliers, "
+                + (f", {r['lut4']} LUT4, {r['mult18x18d']} MULT18X18D, "
                    f"{r['fmax_mhz']:.1f} MHz, {r['frame_us']:.1f} us" if timed else "")
                 for r in [base] + baselines)
             lines.append(f"- **baselines** (the shaded image against float64 shading of the "
