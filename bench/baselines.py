@@ -7,8 +7,9 @@ Per scene and variant (the method per triangle and per scanline, classic
 Phong, Gouraud), from the golden model: the normal error (degrees; Gouraud
 has none), the shaded image's error against float64 shading of the ideal
 normals (8-bit LSBs) and cycles per frame. With ``--synth``, for the first
-scene: the ECP5 flow on the row unit (edge stepping and span start) and on
-the span unit with the units after it (``--block pixels``); cached, so a
+scene: the ECP5 flow on the span unit with the units after it (``--block
+pixels``), and yosys's word-level cell count of every block and the whole
+pipeline (the triangle setup does not finish the ECP5 flow); cached, so a
 second run prints at once. Ratios are to the method per triangle, from this
 one run.
 """
@@ -43,6 +44,11 @@ def measure(scene_name: str, changes: dict) -> tuple[dict, object]:
             "cycles": res.cycles.total}, (res.cfg, scene)
 
 
+def _dividers(cells: dict) -> int:
+    t = cells["by_type"]
+    return sum(t.get(k, 0) for k in ("$div", "$divfloor", "$mod", "$modfloor"))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default="sphere,vase,icosahedron")
@@ -68,28 +74,42 @@ def main(argv=None) -> int:
     if not args.synth:
         return 0
 
-    from arcshade.sim.synth import synthesise
+    from arcshade.sim.synth import synthesise, word_cells
 
     def say(text):
         print(f"  {text}", file=sys.stderr, flush=True)
 
     print()
-    print(f"Synthesis, {scenes[0]}'s own effects (LFE5U-85F, speed grade 6):")
+    print(f"ECP5 flow, the span unit and the units after it (--block pixels), {scenes[0]}'s "
+          "own effects (LFE5U-85F, speed grade 6):")
     print()
-    print("| variant | block | LUT4 | FF | MULT18X18D | DP16KD | fmax (MHz) | LUT4 / arc "
-          "| MULT / arc |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for block in ("pixels", "rows"):
-        ref = None
-        for variant, (cfg, scene) in designs.items():
-            if block == "pixels" and variant == "arc, per-scanline":
-                continue  # the mode changes the row unit only
-            rec = synthesise(cfg, scene.width, scene.height, block=block, progress=say)
-            ref = ref or rec
-            mult = f"{rec['mult18x18d'] / ref['mult18x18d']:.2f}" if ref["mult18x18d"] else "-"
-            print(f"| {variant} | {block} | {rec['lut4']} | {rec['ff']} | {rec['mult18x18d']} "
-                  f"| {rec['bram']} | {rec['fmax_mhz']:.1f} | {rec['lut4'] / ref['lut4']:.2f} "
-                  f"| {mult} |", flush=True)
+    print("| variant | LUT4 | FF | MULT18X18D | DP16KD | fmax (MHz) | LUT4 / arc | MULT / arc |")
+    print("|---|---|---|---|---|---|---|---|")
+    ref = None
+    for variant, (cfg, scene) in designs.items():
+        if variant == "arc, per-scanline":
+            continue  # the mode changes the row unit only
+        rec = synthesise(cfg, scene.width, scene.height, block="pixels", progress=say)
+        ref = ref or rec
+        print(f"| {variant} | {rec['lut4']} | {rec['ff']} | {rec['mult18x18d']} | {rec['bram']} "
+              f"| {rec['fmax_mhz']:.1f} | {rec['lut4'] / ref['lut4']:.2f} "
+              f"| {rec['mult18x18d'] / ref['mult18x18d']:.2f} |", flush=True)
+
+    blocks = ("setup", "rows", "pixels", "pipeline")
+    print()
+    print("yosys word-level cells (`proc; flatten; opt; wreduce; stat`), each block, "
+          "cells (of them multipliers, dividers):")
+    print()
+    print("| variant | " + " | ".join(blocks) + " | pipeline / arc |")
+    print("|---|" + "---|" * (len(blocks) + 1))
+    ref = None
+    for variant, (cfg, scene) in designs.items():
+        cells = {b: word_cells(cfg, scene.width, scene.height, b, say=say) for b in blocks}
+        ref = ref or cells
+        text = " | ".join(
+            f"{c['cells']} ({c['mul']}, {_dividers(c)})" for c in cells.values())
+        print(f"| {variant} | {text} | "
+              f"{cells['pipeline']['cells'] / ref['pipeline']['cells']:.2f} |", flush=True)
     return 0
 
 
