@@ -100,6 +100,10 @@ def _parser() -> argparse.ArgumentParser:
                          "and the units after it (pixels: the baselines' normalisation and "
                          "the shading) on the ECP5 (minutes per point, cached): area, fmax "
                          "and time per frame")
+    sw.add_argument("--cells", action="store_true",
+                    help="also count each point's whole pipeline at word level (yosys stat, "
+                         "about a minute per point, cached): the setup and row unit's price, "
+                         "which the ECP5 flow does not finish")
     sw.add_argument("--jobs", type=int, default=1, help="points in parallel processes")
     sw.add_argument("--dask", metavar="ADDRESS", help="run the points on this Dask "
                     "distributed scheduler instead (tcp://host:8786)")
@@ -265,7 +269,8 @@ def _cmd_sweep(args) -> int:
     if not 1 <= args.jobs <= 256:
         raise InputError(f"--jobs: {args.jobs} is outside [1, 256]")
     base = PipelineConfig.load(args.config) if args.config else PipelineConfig()
-    pts = points([s for s in args.scenes.split(",") if s], args.grid, base, args.synth)
+    pts = points([s for s in args.scenes.split(",") if s], args.grid, base, args.synth,
+                 args.cells)
 
     def tick(done, total, row):
         if not args.quiet:

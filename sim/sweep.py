@@ -61,6 +61,15 @@ GRIDS = {
         "coef_bits": [14, 24],
         "interpolation": ["phong", "gouraud"],
     },
+    # for --synth pixels --cells: knobs whose price is partly in the setup and
+    # row unit (mode, setup formula, the baselines), beside two widths
+    "area": {
+        "normal_frac": [10, 12],
+        "coef_bits": [14],
+        "mode": ["per-scanline"],
+        "setup": ["corrected"],
+        "interpolation": ["phong", "gouraud"],
+    },
     "full": {
         "normal_frac": [8, 10, 12, 13, 14, 15, 16, 18, 20],
         "guard_bits": [0, 2, 4, 6, 8, 10, 12],
@@ -87,6 +96,9 @@ class Point:
     base : the base configuration, as :meth:`PipelineConfig.to_dict`
     synth : ``"spans"`` to synthesise the span unit, ``"pixels"`` the span
         unit and the units after it, or ``None``
+    cells : also count the whole pipeline's word-level cells (yosys
+        ``stat``: setup and row unit included, which the ECP5 flow does not
+        finish)
     """
 
     scene: str
@@ -94,6 +106,7 @@ class Point:
     value: object
     base: dict
     synth: str | None = None
+    cells: bool = False
 
     def config(self) -> PipelineConfig:
         cfg = PipelineConfig.from_dict(self.base)
@@ -111,7 +124,8 @@ class Point:
         return "base" if self.knob == "base" else f"{self.knob}={self.value}"
 
 
-def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None) -> list[Point]:
+def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None,
+           cells: bool = False) -> list[Point]:
     """The base point and one point per knob value, for every scene;
     values equal to the base's are not repeated."""
     if grid not in GRIDS:
@@ -121,13 +135,13 @@ def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None) ->
     for scene in scenes:
         path = _scene_path(scene)
         lit = _lit(path)
-        out.append(Point(str(path), "base", None, b, synth))
+        out.append(Point(str(path), "base", None, b, synth, cells))
         for knob, values in GRIDS[grid].items():
             section, key = KNOBS[knob]
             for v in values:
                 if b[section][key] == v or (v == "gouraud" and not lit):
                     continue  # the base itself; Gouraud needs lights to shade the vertices
-                p = Point(str(path), knob, v, b, synth)
+                p = Point(str(path), knob, v, b, synth, cells)
                 try:
                     p.config().validate(f"--grid {grid}: {p.label}")
                 except InputError:
@@ -153,7 +167,7 @@ def _key(point: Point) -> str:
 
     text = Path(point.scene).read_text(encoding="utf-8")
     return config_key(point.config(), None, None, scene=text, synth=point.synth, kind="sweep",
-                      row_version=ROW_VERSION)
+                      row_version=ROW_VERSION, **({"cells": True} if point.cells else {}))
 
 
 def evaluate(point: Point) -> dict:
@@ -215,6 +229,11 @@ def _measure(point: Point) -> dict:
                     "mult18x18d": rec["mult18x18d"], "bram": rec["bram"],
                     "fmax_mhz": rec["fmax_mhz"], "speed_grade": rec["device"]["speed"],
                     "frame_us": res.cycles.total / rec["fmax_mhz"]})
+    if point.cells:
+        from .synth import word_cells
+
+        c = word_cells(res.cfg, scene.width, scene.height, "pipeline")
+        row.update({"pipeline_cells": c["cells"], "pipeline_mul": c["mul"]})
     return row
 
 
@@ -301,7 +320,9 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
     cost = _area
 
     cols = ["point", "error_max_deg", "error_p99_deg", "quantisation_max_deg", "error_max_lsb",
-            "cycles"] + (["lut4", "ff", "mult18x18d", "fmax_mhz", "frame_us"] if timed else [])
+            "image_error_max_lsb", "cycles"] + (
+        ["lut4", "ff", "mult18x18d", "bram", "fmax_mhz", "frame_us"] if timed else []) + (
+        ["pipeline_cells", "pipeline_mul"] if all("pipeline_cells" in r for r in rows) else [])
     lines = ["# Sweep report", "",
              f"{len(rows)} points. Error: the total normal error (fixed point against the "
              "ideal equal-angle reference), its maximum over the frame, also in 8-bit LSBs of "

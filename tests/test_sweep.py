@@ -138,3 +138,27 @@ def test_bad_sweep_and_advise_arguments(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_cells_add_the_whole_pipelines_word_level_count(small_grid, tmp_path, monkeypatch):
+    """``--cells``: each row gains the whole pipeline's cell and multiplier
+    counts of its own configuration (``word_cells`` itself is exercised by
+    bench/effects.py and bench/baselines.py; here its plumbing), and the
+    report's table shows them."""
+    from arcshade.sim import synth
+
+    seen = []
+
+    def fake(cfg, width, height, block="pipeline", say=None):
+        seen.append((cfg.method.mode.value, block))
+        return {"cells": 1000 + len(seen), "mul": 7, "by_type": {}}
+
+    monkeypatch.setattr(synth, "word_cells", fake)
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--scenes", "sphere", "--grid", small_grid, "--cells", "--out",
+                 str(out), "-q"]) == 0
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert sorted(seen) == [("per-scanline", "pipeline"), ("per-triangle", "pipeline"),
+                            ("per-triangle", "pipeline")]
+    assert all(r["pipeline_mul"] == 7 and r["pipeline_cells"] > 1000 for r in rows)
+    assert "pipeline_cells" in (out / "report.md").read_text()
