@@ -445,11 +445,18 @@ def _plot(path: Path, rows: list[dict], scene: str) -> None:
         (np.array([_area(r) for r in rows]),
          f"{_block_name(rows)} LUT4" if synth else "word bits (normal + guard + coef)"),
     ]
-    fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.8), dpi=100)
+    cells = bool(rows) and all("pipeline_cells" in r for r in rows)
+    if cells:  # --cells: the whole pipeline too, setup and row unit included
+        axes_of.append((np.array([float(r["pipeline_cells"]) for r in rows]),
+                        "whole pipeline, yosys word-level cells"))
+    fig, axes = plt.subplots(1, len(axes_of), figsize=(6.0 * len(axes_of), 4.8), dpi=100)
     knobs = list(dict.fromkeys(r["knob"] for r in rows))
+    # the baselines' whole-pipeline cells are measured, so they rank there
+    ranked_all = np.array([r["error_max_deg"] is not None for r in rows])
     ranked = np.isfinite([_error(r) for r in rows])
-    for ax, (cost, label) in zip(axes, axes_of, strict=True):
-        front = pareto(cost, np.where(ranked, err, np.inf)) & ranked
+    for i, (ax, (cost, label)) in enumerate(zip(axes, axes_of, strict=True)):
+        ok = ranked_all if i == 2 else ranked
+        front = pareto(cost, np.where(ok, err, np.inf)) & ok
         for k, knob in enumerate(knobs):
             sel = np.array([r["knob"] == knob for r in rows])
             ax.scatter(cost[sel], err[sel], s=26, label=knob, color=f"C{k % 10}", zorder=3)
