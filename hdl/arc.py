@@ -12,7 +12,7 @@ from __future__ import annotations
 from amaranth.hdl import Const, Module, Mux, Value, signed
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
-from .fixed import shift_round
+from .fixed import shift_round, shift_round_coarse, shift_round_fine
 from .records import LANES, SHIFT_BITS, diff_format
 from .scaled import SValue, clamp, node
 
@@ -180,6 +180,16 @@ class ArcLogic:
         pipeline can register it."""
         shift = self.fs if self.form is Form.DIRECT else coef["shift"]
         return [self.sr(prods[i], shift) for i in range(len(prods))]
+
+    def coarse_products(self, prods, coef):
+        """:meth:`scale_products` in two pipeline stages (difference form):
+        the first, per lane ``(word, sticky)``..."""
+        return [shift_round_coarse(self.node(v), coef["shift"]) for v in prods]
+
+    def fine_products(self, coarse, coef):
+        """...and the second, the products at the lanes' scale."""
+        return [self.node(shift_round_fine(t, sticky, coef["shift"], self.rnd))
+                for t, sticky in coarse]
 
     def difference(self, d, scaled):
         """The new difference ``D' = D - k N`` (difference form; the direct

@@ -57,6 +57,40 @@ def shift_round(v: Value, shift, rounding: Rounding) -> Value:
     return Mux(s == 0, v, rounded)
 
 
+def shift_round_coarse(v: Value, shift: Value):
+    """The first half of a variable :func:`shift_round`, for a pipeline
+    stage: ``v`` shifted right by the multiple of 8 below ``shift - 1``, and
+    whether it dropped a set bit; :func:`shift_round_fine` finishes it. Two
+    8-way multiplexers instead of one 64-way barrel shifter; the same word
+    for every rounding (floor shifts compose, and the sticky bit carries
+    what convergent rounding needs)."""
+    v = Value.cast(v)
+    s = Value.cast(shift)
+    sm1 = Mux(s == 0, 0, s - 1)[: len(s)]
+    a = Cat(Const(0, 3), sm1[3:])
+    t = v >> a
+    return t, (t << a) != v
+
+
+def shift_round_fine(t: Value, sticky: Value, shift: Value, rounding: Rounding) -> Value:
+    """``shift_round(v, shift, rounding)`` from ``shift_round_coarse(v, shift)``."""
+    t1 = Value.cast(t)
+    s = Value.cast(shift)
+    rounding = Rounding(rounding)
+    sm1 = Mux(s == 0, 0, s - 1)[: len(s)]
+    b = sm1[:3]
+    if rounding is Rounding.TRUNCATE:
+        return Mux(s == 0, t1, (t1 >> b) >> 1)
+    t = t1 >> b
+    if rounding is Rounding.HALF_UP:
+        rounded = (t + 1) >> 1
+    else:
+        low = sticky | ((t << b) != t1)
+        q = t >> 1
+        rounded = q + (t[0] & (low | q[0]))
+    return Mux(s == 0, t1, rounded)
+
+
 def resize(v: Value, width: int) -> Value:
     """``v`` as ``width`` bits of its own signedness: sign- or zero-extended,
     or its low bits (wrapping, as the model's int64 arithmetic does)."""

@@ -105,37 +105,49 @@ class SpanRecurrence(wiring.Component):
         else:
             # p - 1 registers between the multiplier and the update. The first
             # holds the products; with p >= 3 the second holds them scaled (the
-            # barrel shifter), with p >= 4 the third the new difference, so the
-            # loop's multiply, shift, subtract and add each get a cycle. The
-            # rest are plain delays. The words are the same at every stage.
+            # barrel shifter). With p >= 4 the difference form splits that
+            # shift into a coarse and a fine stage (its longest path), and the
+            # subtract and add share the last cycle; the direct form (a
+            # constant shift) gives the third register to the new difference.
+            # The rest are plain delays. The words are the same at every stage.
             factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
-            width = [len(n[0]) + len(factor) + 1, len(d[0]) + 2, len(d[0]) + 2]
+            if cfg.method.form is Form.DIFFERENCE and p >= 4:
+                kinds = ["product", "coarse", "fine"] + ["delay"] * (p - 4)
+            else:
+                kinds = ["product", "scaled", "difference"][: p - 1] + ["delay"] * max(0, p - 4)
+            wide = len(n[0]) + len(factor) + 1  # a product, before its shift
             stages = []
             for s in range(p - 1):
+                width = wide if kinds[s] in ("product", "coarse") else len(d[0]) + 2
                 sn = Signal(lanes_of(st, lanes), name=f"loop_n_{s}")
                 sd = Signal(d.shape(), name=f"loop_d_{s}")
-                sv = [Signal(signed(width[min(s, 2)]), name=f"loop_v_{s}_{k}")
-                      for k in range(lanes)]
-                stages.append((sn, sd, sv))
-            kinds = ["product", "scaled", "difference"][: p - 1] + ["delay"] * max(0, p - 4)
+                sv = [Signal(signed(width), name=f"loop_v_{s}_{k}") for k in range(lanes)]
+                sk = [Signal(name=f"loop_sticky_{s}_{k}") for k in range(lanes)]
+                stages.append((sn, sd, sv, sk))
             with m.If(advance):
-                sn, sd, sv = stages[0]
+                sn, sd, sv, _ = stages[0]
                 m.d.sync += [sn.eq(n), sd.eq(d)]
                 m.d.sync += [sv[k].eq(v) for k, v in enumerate(al.product(n, coef))]
                 for s in range(1, p - 1):
-                    (an, ad, av), (bn, bd, bv) = stages[s - 1], stages[s]
+                    (an, ad, av, ak), (bn, bd, bv, bk) = stages[s - 1], stages[s]
                     if kinds[s] == "scaled":
                         new = al.scale_products(av, coef)
+                    elif kinds[s] == "coarse":
+                        coarse = al.coarse_products(av, coef)
+                        new = [t for t, _ in coarse]
+                        m.d.sync += [bk[k].eq(sticky) for k, (_, sticky) in enumerate(coarse)]
+                    elif kinds[s] == "fine":
+                        new = al.fine_products(list(zip(av, ak, strict=True)), coef)
                     elif kinds[s] == "difference":
                         new = al.difference(ad, av)
                     else:
                         new = av
                     m.d.sync += [bn.eq(an), bd.eq(ad)] + [bv[k].eq(new[k]) for k in range(lanes)]
-            ln, ld, lv = stages[-1]
-            last_kind = kinds[p - 2]
-            if last_kind == "product":
+            ln, ld, lv, _ = stages[-1]
+            held = [k for k in kinds if k != "delay"][-1]  # what the last register holds
+            if held == "product":
                 nxt_n, nxt_d = al.combine(ln, ld, lv, coef)
-            elif last_kind == "scaled":
+            elif held in ("scaled", "fine"):
                 nxt_n, nxt_d = al.advance(ln, al.difference(ld, lv))
             else:
                 nxt_n, nxt_d = al.advance(ln, lv)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
-from arcshade.hdl.fixed import fit, shift_round
+from arcshade.hdl.fixed import fit, shift_round, shift_round_coarse, shift_round_fine
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 from arcshade.model.fixed import shift_round as model_shift_round
 
@@ -35,6 +35,26 @@ def test_variable_shift_round_matches_model(rounding):
         return out
 
     cases = cases_with_ties(rng, 1500, 40, 31)
+    got = evaluate(build, {"v": v, "s": s}, cases)
+    want = [int(model_shift_round(np.int64(c["v"]), c["s"], rounding)) for c in cases]
+    assert got == want
+
+
+@pytest.mark.parametrize("rounding", list(Rounding))
+def test_shift_round_in_two_stages_matches_model(rounding):
+    """The coarse and fine halves that the span unit's loop registers
+    between (lookahead >= 4), shifts up to 58 and exact ties included."""
+    rng = np.random.default_rng(2)
+    v = Signal(signed(60))
+    s = Signal(unsigned(6))
+
+    def build(m):
+        t, sticky = shift_round_coarse(v, s)
+        out = Signal(signed(61))
+        m.d.comb += out.eq(shift_round_fine(t, sticky, s, rounding))
+        return out
+
+    cases = cases_with_ties(rng, 1500, 60, 58)
     got = evaluate(build, {"v": v, "s": s}, cases)
     want = [int(model_shift_round(np.int64(c["v"]), c["s"], rounding)) for c in cases]
     assert got == want
