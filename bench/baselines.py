@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from arcshade.model.config import PipelineConfig
 from arcshade.model.scene_file import load_scene, screen_triangles
+from arcshade.sim.examples import scene_path
 from arcshade.sim.run import Progress, images, intensity_error, simulate
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 VARIANTS = {
     "arc, per-triangle": {},
     "arc, per-scanline": {"mode": "per-scanline"},
@@ -34,7 +33,7 @@ VARIANTS = {
 
 
 def measure(scene_name: str, changes: dict) -> tuple[dict, object]:
-    sc = load_scene(SCENES / f"{scene_name}.toml")
+    sc = load_scene(scene_path(scene_name))
     scene, _ = screen_triangles(sc)
     cfg = PipelineConfig().replace(method=changes)
     res = simulate(scene, cfg, Progress(quiet=True))

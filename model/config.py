@@ -15,7 +15,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .effects import Effects, LaneMode
+from .effects import INTENSITY_OUTPUT, Effects, LaneMode
 from .errors import InputError, read_input, shown, shown_key
 from .fixed import FixedFormat, Rounding, WidthError, check_width
 
@@ -238,6 +238,12 @@ class PipelineConfig:
             raise ConfigError(
                 f"{where}: method.interpolation = '{m.interpolation.value}' steps each span "
                 "by its own length: it needs method.mode = 'per-scanline'"
+            )
+        if m.interpolation is Interpolation.GOURAUD and \
+                self.effects not in (Effects(), INTENSITY_OUTPUT):
+            raise ConfigError(
+                f"{where}: method.interpolation = 'gouraud' shades at the vertices from the "
+                "scene's lights: leave [effects] out (the pipeline only scales the intensity)"
             )
         if m.interpolation is Interpolation.PHONG and self.effects.lanes is not LaneMode.NORMAL:
             raise ConfigError(

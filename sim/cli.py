@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from arcshade.model.config import PipelineConfig
+from arcshade.model.config import Interpolation, PipelineConfig
 from arcshade.model.errors import InputError
 from arcshade.model.scenes import load_triangles
 from arcshade.sim.examples import scene_path
@@ -92,7 +92,9 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--scenes", default="sphere,vase,icosahedron",
                     help="comma-separated scene files or example names (default "
                          "sphere,vase,icosahedron)")
-    sw.add_argument("--grid", default="reduced", help="reduced (default; minutes) or full")
+    sw.add_argument("--grid", default="reduced",
+                    help="reduced (default; minutes), widths (for --synth), area (for --synth "
+                         "pixels --cells) or full (docs/sweep.md)")
     sw.add_argument("--config", metavar="FILE.toml", type=Path,
                     help="the base configuration (default: the built-in one)")
     sw.add_argument("--synth", choices=["spans", "pixels"], default=None,
@@ -213,7 +215,13 @@ def _design(args) -> PipelineConfig:
         args.width, args.height = scene.width, scene.height
         cfg = cfg.replace(effects=effects_for(scene, cfg, args.effects))
     _screen(args)
-    return cfg or PipelineConfig()
+    cfg = cfg or PipelineConfig()
+    if cfg.method.interpolation is Interpolation.GOURAUD:
+        from arcshade.model.effects import INTENSITY_OUTPUT
+
+        # the scene's lights shade the vertices upstream; the pipeline scales
+        cfg = cfg.replace(effects=INTENSITY_OUTPUT)
+    return cfg
 
 
 def _cmd_verilog(args) -> int:

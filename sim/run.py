@@ -124,7 +124,9 @@ class RunResult:
             "rows": int(f.raster.tri.size),
             "effects": self.effects,
             "subdivision": self.subdivision,
-            "subdivision_flagged": int(np.count_nonzero(self.gold.interp.subdivide)),
+            # the setup's flags read the records' vectors: Gouraud's are intensities
+            "subdivision_flagged": None if self.budget is None else
+            int(np.count_nonzero(self.gold.interp.subdivide)),
             "saturated_outputs": self.gold.saturated,
             "cycles": {**self.cycles.to_dict(), "model": self.cycles.total},
             **({"bit_exact": self.rtl.bit_exact, "mismatches": self.rtl.mismatches}
@@ -216,7 +218,17 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
         cycles = cycle_model(frame, cfg.timing, output_latency(cfg))
         progress.done("cycles")
         report = _effects_report(fx, fx, split, effects == "all")
-        report["vertex_shading"] = lighting.describe()
+        report.update({
+            "simulated": ["lanes: I (the intensity, shaded at the vertices)",
+                          "vertex shading in the front end: "
+                          f"{', '.join(lighting.units) or 'none'}"]
+            + [x for x in report["simulated"] if x == "subdivision"],
+            "skipped": ["normal lanes: 3 of 3 (Gouraud steps the intensity)",
+                        "per-pixel shading (the shading unit only scales to 8 bits)"]
+            + [x for x in report["skipped"] if x == "subdivision"],
+            "budget_lanes": "none (Gouraud has no normals; its error is the image's)",
+            "vertex_shading": lighting.describe(),
+        })
         return RunResult(scene, cfg, frame, gold, None, cycles, times=progress.times,
                          subdivision=split, effects=report, vertex_vectors=vectors,
                          lighting=lighting, reference=reference)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from arcshade.model.config import PipelineConfig
+from arcshade.model.config import Interpolation, PipelineConfig
 from arcshade.model.errors import InputError
 
 __all__ = ["GRIDS", "KNOBS", "Point", "points", "evaluate", "run_sweep", "pareto",
@@ -130,6 +130,7 @@ def points(scenes, grid: str, base: PipelineConfig, synth: str | None = None,
     values equal to the base's are not repeated."""
     if grid not in GRIDS:
         raise InputError(f"--grid: {grid!r} is not one of {', '.join(GRIDS)}")
+    _has_normals(base, "sweep")
     out = []
     b = base.to_dict()
     for scene in scenes:
@@ -154,6 +155,15 @@ def _scene_path(scene: str) -> Path:
     from .examples import scene_path
 
     return scene_path(scene, "--scenes")
+
+
+def _has_normals(base: PipelineConfig, command: str) -> None:
+    """Sweeps and the advisor measure the normal's error around their base:
+    a Gouraud base has none (it is a point of the grids instead)."""
+    if base.method.interpolation is Interpolation.GOURAUD:
+        raise InputError(f"{command}: the base configuration is the Gouraud baseline, which "
+                         "has no normals to measure (it is a point of the grids; use an "
+                         "'arc' or 'phong' base)")
 
 
 def _lit(path: Path) -> bool:
@@ -331,7 +341,8 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
                  "frame (the pipeline steps one pixel per clock whatever the widths), so the "
                  "widths' price is area and clock rate: run with --synth spans. The "
                  "baselines' extra units (Phong's normalisation) are not word bits, so "
-                 "without synthesis their points are shown but not ranked."), ""]
+                 "without synthesis of the pixel units their points are shown but not "
+                 "ranked."), ""]
     flags = _pareto_flags(rows)
     for scene in dict.fromkeys(r["scene"] for r in rows):
         sel = [(r, f) for r, f in zip(rows, flags, strict=True) if r["scene"] == scene]
@@ -363,8 +374,8 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
                 for r in [base] + baselines)
             lines.append(f"- **baselines** (the shaded image against float64 shading of the "
                          f"ideal normals): {text}.")
-        ok = [r for r, _ in sel if r["error_max_lsb"] is not None
-              and r["error_max_lsb"] <= max_lsb]
+        # only points whose whole price was measured (see _error)
+        ok = [r for r, _ in sel if np.isfinite(_error(r)) and r["error_max_lsb"] <= max_lsb]
         if ok:
             best = min(ok, key=cost)
             lines.append(f"- **Cheapest within {max_lsb} LSB**: {best['point']} "
@@ -388,7 +399,7 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
 
 def _block_name(rows) -> str:
     block = rows[0].get("synth_block") if rows else None
-    return "span unit" if block == "spans" else "span, normalisation and shading units"
+    return "span unit" if block == "spans" else "span unit and the units after it"
 
 
 def _cell(v) -> str:
@@ -422,9 +433,11 @@ def _pareto_flags(rows):
 
 def _error(r) -> float:
     """The total normal error, max (deg), of a point the fronts compare:
-    infinite for the Gouraud baseline, which has no normals, and without
-    synthesis for both baselines, whose extra units word bits do not count."""
-    if r["error_max_deg"] is None or (r["interpolation"] != "arc" and "lut4" not in r):
+    infinite for the Gouraud baseline, which has no normals, and for both
+    baselines unless ``--synth pixels`` counted their extra units (word bits
+    and the span unit alone leave Phong's normaliser out)."""
+    if r["error_max_deg"] is None or (r["interpolation"] != "arc"
+                                      and r.get("synth_block") != "pixels"):
         return np.inf
     return float(r["error_max_deg"])
 
@@ -511,6 +524,7 @@ def advise(scene: str, base: PipelineConfig, *, max_lsb=None, max_deg=None, synt
     bits, the smallest ``W`` that meets the same target."""
     if max_lsb is None and max_deg is None:
         raise InputError("advise: give --max-lsb or --max-deg")
+    _has_normals(base, "advise")
     path = _scene_path(scene)
     tried = []
 

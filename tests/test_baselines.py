@@ -206,3 +206,19 @@ def test_a_straight_line_in_the_direct_form_with_four_phases(tmp_path):
     four interleaved phases step ``4 D`` (cycle exact)."""
     cfg = PHONG.replace(method={"form": "direct", "lookahead": 4})
     check(cfg, stream(64, 28, False, seed=6, count=4), tmp_path)
+
+
+def test_a_gouraud_configuration_is_refused_where_it_cannot_apply(tmp_path, capsys):
+    """Its own shading table (the scene's lights shade the vertices), and a
+    Gouraud *base* for a sweep or the advisor (they measure the normal):
+    one line each, exit 2."""
+    with pytest.raises(ConfigError, match="leave \\[effects\\] out"):
+        GOURAUD.replace(effects=_effects("two-lanes"))
+    cfg = _config(tmp_path, "gouraud")
+    for args in (["sweep", "--config", str(cfg), "--out", str(tmp_path / "s")],
+                 ["advise", "sphere", "--max-lsb", "1", "--config", str(cfg),
+                  "--out", str(tmp_path / "a")]):
+        assert main(args) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "no normals to measure" in err[0]
+    assert not (tmp_path / "s").exists() and not (tmp_path / "a").exists()

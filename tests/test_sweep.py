@@ -162,3 +162,24 @@ def test_cells_add_the_whole_pipelines_word_level_count(small_grid, tmp_path, mo
                             ("per-triangle", "pipeline")]
     assert all(r["pipeline_mul"] == 7 and r["pipeline_cells"] > 1000 for r in rows)
     assert "pipeline_cells" in (out / "report.md").read_text()
+
+
+def test_a_baseline_ranks_only_with_its_extra_units_counted():
+    """With ``--synth spans`` Phong's normaliser is outside the synthesised
+    block, so its point is shown but never the cheapest or on a front."""
+    def row(point, interp, deg, lut4, block):
+        return {"scene": "s", "point": point, "knob": "interpolation" if interp != "arc"
+                else "base", "value": None, "interpolation": interp, "mode": "per-scanline",
+                "normal_frac": 15, "guard_bits": 8, "coef_bits": 18,
+                "error_max_deg": deg, "error_p99_deg": deg, "quantisation_max_deg": deg,
+                "error_max_lsb": deg, "image_error_max_lsb": 1.0, "image_error_mean_lsb": 0.1,
+                "cycles": 100, "lut4": lut4, "ff": 1, "mult18x18d": 1, "bram": 0,
+                "fmax_mhz": 50.0, "frame_us": 2.0, "synth_block": block}
+
+    for block, ranked in (("spans", False), ("pixels", True)):
+        rows = [row("base", "arc", 0.02, 600, block),
+                row("interpolation=phong", "phong", 0.01, 300, block)]
+        flags = sweep._pareto_flags(rows)
+        assert bool(flags[1]) is ranked
+        cheapest = "interpolation=phong" if ranked else "base"
+        assert f"**Cheapest within 0.5 LSB**: {cheapest}" in sweep.report_markdown(rows)
