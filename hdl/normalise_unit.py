@@ -11,6 +11,7 @@ from arcshade.model.fixed import Overflow
 from arcshade.model.normalise import NEWTON_STAGES, rsqrt_plan, rsqrt_table
 
 from .fixed import fit, shift_round
+from .pixel_stages import pixel_stages
 from .records import LANES, lane_pixel_layout, output_lane_layout
 
 __all__ = ["NormaliseUnit"]
@@ -57,12 +58,10 @@ class NormaliseUnit(wiring.Component):
         plan = rsqrt_plan(f.normal_frac, fs)
         t = plan.table_bits
         stages = plan.stages
-        rec = lane_pixel_layout(self.cfg)
         square = unsigned(fs + 4)  # three squares of words below 2: exact at any input
         seed = unsigned(fs + 2)  # 1/sqrt(s) <= 2
 
-        valid = [Signal(name=f"valid_{s}") for s in range(stages)]
-        record = [Signal(rec, name=f"pixel_{s}") for s in range(stages)]
+        advance, record = pixel_stages(m, self.i, self.o, stages)
         s_len = [Signal(square, name=f"s_{s}") for s in range(stages)]
         y = [Signal(seed, name=f"y_{s}") for s in range(stages)]
         prod = [Signal(unsigned(fs + 4), name=f"p_{s}") for s in range(stages)]
@@ -72,14 +71,7 @@ class NormaliseUnit(wiring.Component):
                                                    init=rsqrt_table(t, fs).tolist())
         rd = table.read_port(domain="sync")
 
-        advance = Signal()
         m.d.comb += [
-            advance.eq(~valid[-1] | self.o.ready),
-            self.i.ready.eq(advance),
-            self.o.valid.eq(valid[-1]),
-            self.o.payload.tri.eq(record[-1].tri),
-            self.o.payload.x.eq(record[-1].x),
-            self.o.payload.y.eq(record[-1].y),
             rd.en.eq(advance),
             rd.addr.eq(s_len[0] >> (fs - t + 1)),
         ]
@@ -90,11 +82,7 @@ class NormaliseUnit(wiring.Component):
         m.d.comb += y[1].eq(rd.data)
 
         with m.If(advance):
-            m.d.sync += valid[0].eq(self.i.valid)
-            m.d.sync += record[0].eq(self.i.payload)
-            for s in range(1, stages):
-                m.d.sync += [valid[s].eq(valid[s - 1]), record[s].eq(record[s - 1])]
-                m.d.sync += s_len[s].eq(s_len[s - 1])
+            m.d.sync += [s_len[s].eq(s_len[s - 1]) for s in range(1, stages)]
             n = [self.i.payload.lanes[k].as_signed() for k in range(LANES)]
             m.d.sync += s_len[0].eq(shift_round(sum(v * v for v in n), fs, rnd))
             three = 3 << fs

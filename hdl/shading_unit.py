@@ -10,6 +10,7 @@ from arcshade.model.effects import INTENSITY_BITS, WEIGHT_FRAC, LaneMode
 from arcshade.model.fixed import Rounding
 
 from .fixed import shift_round
+from .pixel_stages import pixel_stages
 from .records import output_lane_layout, pixel_layout
 
 __all__ = ["ShadingUnit"]
@@ -59,34 +60,19 @@ class ShadingUnit(wiring.Component):
         factor = unsigned(nf + 1)  # [0, 1] in sfix(1, nf) words, as unsigned
         terms = fx.terms
         stages = fx.shade_latency
-        rec = output_lane_layout(cfg)
-
-        valid = [Signal(name=f"valid_{s}") for s in range(stages)]
-        record = [Signal(rec, name=f"pixel_{s}") for s in range(stages)]
+        advance, record = pixel_stages(m, self.i, self.o, stages)
         base = [[Signal(factor, name=f"base_{s}_{t}") for t in range(len(terms))]
                 for s in range(stages)]
         result = [[Signal(factor, name=f"result_{s}_{t}") for t in range(len(terms))]
                   for s in range(stages)]
         intensity = Signal(unsigned(INTENSITY_BITS))
 
-        advance = Signal()
         m.d.comb += [
-            advance.eq(~valid[-1] | self.o.ready),
-            self.i.ready.eq(advance),
-            self.o.valid.eq(valid[-1]),
-            self.o.payload.tri.eq(record[-1].tri),
-            self.o.payload.x.eq(record[-1].x),
-            self.o.payload.y.eq(record[-1].y),
             self.o.payload.lanes.eq(record[-1].lanes),
             self.o.payload.intensity.eq(intensity),
         ]
 
         with m.If(advance):
-            m.d.sync += valid[0].eq(self.i.valid)
-            m.d.sync += record[0].eq(self.i.payload)
-            for s in range(1, stages):
-                m.d.sync += [valid[s].eq(valid[s - 1]), record[s].eq(record[s - 1])]
-
             # 1. factors
             lanes = self.i.payload.lanes
             words = fx.term_words(cfg.formats.normal).tolist()

@@ -34,8 +34,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Timing
+from .config import Interpolation, Timing
 from .geometry import Frame
+from .normalise import rsqrt_plan
 
 __all__ = ["CycleReport", "cycle_model", "output_latency"]
 
@@ -80,9 +81,6 @@ def output_latency(cfg) -> int:
     """Cycles every pixel of ``cfg``'s pipeline spends after the span unit's
     ``pixel_latency``: the Phong baseline's normalisation unit, then the
     shading unit."""
-    from .config import Interpolation
-    from .normalise import rsqrt_plan
-
     f = cfg.formats
     norm = rsqrt_plan(f.normal_frac, f.state_frac).stages \
         if cfg.method.interpolation is Interpolation.PHONG else 0
