@@ -146,13 +146,19 @@ def effects_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene
     """The effects a run elaborates: a configuration's own ``[effects]``
     table when it has one, else derived from ``scene`` (``which="scene"``)
     or the full set (``"all"``)."""
-    fx = lighting_for(scene, cfg, which)
-    if cfg.method.interpolation is Interpolation.GOURAUD:
-        if not fx.terms:
-            raise InputError(f"{scene.name}: method.interpolation = 'gouraud' interpolates "
-                             "shaded intensities, and the scene has no lit shading terms")
-        return INTENSITY_OUTPUT
-    return fx
+    return _pipeline_effects(scene, cfg, lighting_for(scene, cfg, which))
+
+
+def _pipeline_effects(scene: ScreenTriangles, cfg: PipelineConfig, lighting: Effects) -> Effects:
+    """The scene's ``lighting`` as the pipeline elaborates it: as it is, or
+    for the Gouraud baseline (which shades at the vertices) its intensity
+    output."""
+    if cfg.method.interpolation is not Interpolation.GOURAUD:
+        return lighting
+    if not lighting.terms:
+        raise InputError(f"{scene.name}: method.interpolation = 'gouraud' interpolates "
+                         "shaded intensities, and the scene has no lit shading terms")
+    return INTENSITY_OUTPUT
 
 
 def lighting_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene") -> Effects:
@@ -199,8 +205,8 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     The error budget is in degrees of the normal, so when the effects step
     dot-product lanes the golden model also runs the three normal lanes for
     it (an analysis beside the simulated pipeline, timed on its own)."""
-    fx = effects_for(scene, cfg, effects)
     lighting = lighting_for(scene, cfg, effects)
+    fx = _pipeline_effects(scene, cfg, lighting)
     gouraud = cfg.method.interpolation is Interpolation.GOURAUD
     cfg = cfg.replace(effects=fx)
     scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
@@ -209,8 +215,9 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     progress.done("raster")
     if gouraud:  # the front end shades the vertices; the pipeline interpolates that
         vectors = vertex_intensities(scene.normals, lighting)
-        frame_n = frame
-        frame = dataclasses.replace(frame, normals=vertex_intensities(frame.normals, lighting))
+        frame_n = frame  # the same vectors in the frame's sorted vertex order
+        frame = dataclasses.replace(frame, normals=np.take_along_axis(
+            vectors, frame.order[:, :, None], axis=1))
         gold = golden(frame, cfg)
         progress.done("golden")
         reference = ideal_equal_angle(frame_n, gold.interp.row, gold.interp.x)
