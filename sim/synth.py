@@ -22,9 +22,12 @@ from arcshade.model.errors import InputError
 
 from .build_cache import cache_root, cached_dir, config_key
 
-__all__ = ["BLOCKS", "DEVICE", "SynthError", "synthesise", "block_component", "word_cells"]
+__all__ = ["BLOCKS", "DEVICE", "SynthError", "DoesNotFit", "synthesise", "block_component",
+           "multiplier_demand", "word_cells"]
 
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
+#: the device's 18 x 18 multipliers (nextpnr's utilisation report: 156 MULT18X18D)
+DEVICE_MULTIPLIERS = 156
 #: the pipeline, or one of its blocks on its own
 BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading")
 SPEEDS = (6, 7, 8)
@@ -41,6 +44,11 @@ FLOW_VERSION = 3
 
 class SynthError(RuntimeError):
     """A synthesis or place-and-route step failed."""
+
+
+class DoesNotFit(InputError):
+    """The design needs more of a resource than the device has: refused
+    before the flow, which would run for an hour and then fail to place."""
 
 
 def _tool(name: str) -> list[str]:
@@ -242,14 +250,14 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         run_flow(d / "probe.v", "probe", speed, d, say)
 
     def design_dir(d: Path):
-        if block in ("pipeline", "setup"):
-            say(f"the {block} holds the combinational triangle setup: yosys takes over an "
-                "hour on it (docs/synthesis.md); --block spans or rows take minutes")
         say(f"generating Verilog for the {block} block")
         component = block_component(cfg, width, height, block)
         (d / "design.v").write_text(_verilog_of(component, "design"))
         run_flow(d / "design.v", "design", speed, d, say)
 
+    demand = multiplier_demand(cfg, width, height, block, say)
+    if demand > DEVICE_MULTIPLIERS:
+        raise DoesNotFit(_does_not_fit(cfg, width, height, block, demand, say))
     probe = read_flow(cached_dir("synth", config_key(
         None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir), "probe")
     design = read_flow(cached_dir("synth", config_key(
@@ -261,6 +269,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         "block": block,
         "screen": {"width": width, "height": height},
         **design["cells"],
+        "mult18x18d_demand": demand,
         "fmax_mhz": round(fmax, 2),
         "mpixel_per_s": round(fmax, 2) if block in ("pipeline", "spans", "pixels") else None,
         "dsp_limit_mhz": round(limit, 2),
@@ -290,23 +299,31 @@ def summary_lines(rec: dict) -> list[str]:
 
 
 
+def _does_not_fit(cfg, width, height, block, demand, say) -> str:
+    where = ""
+    if block == "pipeline":  # say which blocks take them: the queues have no multiplies
+        parts = {b: multiplier_demand(cfg, width, height, b, say)
+                 for b in ("setup", "rows", "pixels")}
+        names = {"setup": "triangle setup", "rows": "row unit", "pixels": "pixel units"}
+        where = " (" + ", ".join(f"{names[b]} {n}" for b, n in parts.items()) + ")"
+    return (f"the {block} needs {demand} MULT18X18D{where}; the {DEVICE['part']} has "
+            f"{DEVICE_MULTIPLIERS}, so it cannot be placed: docs/synthesis.md#what-fits")
+
+
 #: the word-level pass of :func:`word_cells`: no technology mapping, so it
 #: finishes on the whole pipeline (about a minute) where ``synth_ecp5`` does not
 WORD_LEVEL = "proc; flatten; opt -fast; wreduce; opt_clean"
 
 
-def word_cells(cfg: PipelineConfig, width: int, height: int, block: str = "pipeline",
-               say=None) -> dict:
-    """yosys's word-level cell count of ``block`` (one of :data:`BLOCKS`;
-    ``WORD_LEVEL``, then ``stat``): ``{"cells": N, "mul": N, "by_type": {...}}``,
-    cached by configuration, screen and block. A measure of what a
-    configuration elaborates (multipliers, adders, registers), not of LUTs
-    on a device."""
+def _block_stat(cfg: PipelineConfig, width: int, height: int, block: str, script: str,
+                what: str, say=None) -> dict:
+    """yosys's ``stat`` of ``block`` after the passes ``script`` (cached by
+    configuration, screen, block and script): the design's summary."""
     from amaranth.back import verilog as back
 
     from .build_cache import cached_verilog
 
-    top = "arcshade_pipeline" if block == "pipeline" else f"arcshade_{block}"
+    top = f"arcshade_{block}"  # the pipeline's is arcshade.sim.verilog.TOP
 
     def build(d: Path):
         if block == "pipeline":
@@ -316,15 +333,48 @@ def word_cells(cfg: PipelineConfig, width: int, height: int, block: str = "pipel
             source.write_text(back.convert(block_component(cfg, width, height, block),
                                            name=top, emit_src=False), encoding="utf-8")
         if say is not None:
-            say(f"yosys word-level cell count of {block} (up to a minute)")
-        script = (f"read_verilog {source}; hierarchy -top {top}; {WORD_LEVEL}; "
-                  f"tee -q -o {d / 'stat.json'} stat -json")
-        _run(_tool("yosys") + ["-q", "-p", script], d, d / "yosys.log", "yosys", say)
+            say(f"yosys: {what} of the {block} (up to a minute)")
+        run = (f"read_verilog {source}; hierarchy -top {top}; {script}; "
+               f"tee -q -o {d / 'stat.json'} stat -json")
+        _run(_tool("yosys") + ["-q", "-p", run], d, d / "yosys.log", "yosys", say)
 
-    key = config_key(cfg, width, height, word_cells=WORD_LEVEL, flow=FLOW_VERSION, block=block)
+    key = config_key(cfg, width, height, word_cells=script, flow=FLOW_VERSION, block=block)
     stat = json.loads((cached_dir("cells", key, build) / "stat.json").read_text())
-    design = stat.get("design") or next(iter(stat["modules"].values()))
+    return stat.get("design") or next(iter(stat["modules"].values()))
+
+
+def word_cells(cfg: PipelineConfig, width: int, height: int, block: str = "pipeline",
+               say=None) -> dict:
+    """yosys's word-level cell count of ``block`` (one of :data:`BLOCKS`;
+    ``WORD_LEVEL``, then ``stat``): ``{"cells": N, "mul": N, "by_type": {...}}``,
+    cached by configuration, screen and block. A measure of what a
+    configuration elaborates (multipliers, adders, registers), not of LUTs
+    on a device."""
+    design = _block_stat(cfg, width, height, block, WORD_LEVEL, "word-level cell count", say)
     by_type = {k: int(v) for k, v in design.get("num_cells_by_type", {}).items()}
     return {"cells": int(design.get("num_cells", sum(by_type.values()))),
             "mul": by_type.get("$mul", 0),
             "by_type": by_type}
+
+
+#: ``synth_ecp5``'s own split of ``$mul`` into 18 x 18 multipliers (mul2dsp
+#: with the widths the ECP5 script passes); ``$__MUL18X18`` cells each
+#: become one MULT18X18D, the slices narrower than 2 bits stay in LUTs
+MULTIPLIER_MAP = ("techmap -map +/mul2dsp.v -D DSP_A_MAXWIDTH=18 -D DSP_B_MAXWIDTH=18 "
+                  "-D DSP_A_MINWIDTH=2 -D DSP_B_MINWIDTH=2 -D DSP_NAME=$__MUL18X18")
+#: the steps of ``synth_ecp5`` up to its multiplier mapping, without ``share``
+#: (a SAT search for operators to share, which runs for hours on the triangle
+#: setup and finds none: its multiplies all run at once)
+DEMAND_FLOW = ("proc; flatten; opt_expr; opt_clean; opt -nodffe -nosdff; wreduce; "
+               f"peepopt; opt_clean; {MULTIPLIER_MAP}")
+
+
+def multiplier_demand(cfg: PipelineConfig, width: int, height: int, block: str = "pipeline",
+                      say=None) -> int:
+    """The MULT18X18D that ``synth_ecp5`` maps ``block``'s multiplies to
+    (cached by configuration, screen and block): seconds for a block, under a
+    minute for the pipeline, where the whole flow takes hours. Counted
+    before :func:`synthesise` runs the flow, to refuse a design the device
+    cannot hold."""
+    design = _block_stat(cfg, width, height, block, DEMAND_FLOW, "multiplier count", say)
+    return int(design.get("num_cells_by_type", {}).get("$__MUL18X18", 0))

@@ -5,6 +5,7 @@ and results cached by configuration."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 
 import pytest
@@ -36,6 +37,8 @@ def test_synth_reports_area_and_timing_of_the_block(narrow_spans):
     assert rec["block"] == "spans"
     # three lanes, one multiply each: 12-bit coefficient x 14-bit state fit one DSP
     assert rec["mult18x18d"] == 3
+    # counted before the flow, by synth_ecp5's own multiplier split
+    assert rec["mult18x18d_demand"] == rec["mult18x18d"]
     assert rec["lut4"] > 100 and rec["ff"] > 100 and rec["bram"] == 0
     # the bare registered 18x18 multiplier: well below the DSP's 250 MHz constraint
     assert 60 < rec["dsp_limit_mhz"] < 250
@@ -68,4 +71,30 @@ def test_synth_results_are_cached(narrow_spans, monkeypatch):
 def test_bad_synth_arguments_are_refused(args, message, tmp_path, capsys):
     assert main(["synth", *args, "--out", str(tmp_path / "o"), "-q"]) == 2
     assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, capsys,
+                                                                       monkeypatch):
+    """The narrow pipeline's combinational setup and row unit need more
+    multipliers than the LFE5U-85F has: refused in one line, naming each
+    block's share, before yosys maps anything, and without outputs."""
+
+    def no_flow(*a, **k):
+        raise AssertionError("the flow ran")
+
+    monkeypatch.setattr(synth, "run_flow", no_flow)
+    (tmp_path / "narrow.toml").write_text(toml_of(CONFIGS["narrow"][0]))
+    assert main(["synth", "--config", str(tmp_path / "narrow.toml"), "--width", "64",
+                 "--height", "32", "--out", str(tmp_path / "o"), "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    m = re.search(r"the pipeline needs (\d+) MULT18X18D \(triangle setup (\d+), row unit "
+                  r"(\d+), pixel units (\d+)\); the LFE5U-85F has 156, so it cannot be placed",
+                  err)
+    assert m, err
+    total, *parts = map(int, m.groups())
+    # the queues between the blocks multiply nothing
+    assert total == sum(parts) > synth.DEVICE_MULTIPLIERS
+    assert parts[2] == 3  # the span unit's three lanes, as the flow maps them (above)
     assert not (tmp_path / "o").exists()
