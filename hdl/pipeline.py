@@ -19,10 +19,16 @@ __all__ = ["TriangleSetup", "Pipeline", "PixelUnits", "pixel_units"]
 
 
 class TriangleSetup(wiring.Component):
-    """Accepts a triangle every ``timing.setup_interval`` cycles and forms
+    """Accepts a triangle every ``timing.setup_interval`` cycles and offers
     its setup record (sorted vertices, per-edge recurrences, the polygon's
-    coefficient) in the same cycle; a :class:`TimedQueue` behind it gives the
-    stage its latency ``timing.setup_cycles``.
+    coefficient) ``timing.setup_cycles`` later, with up to
+    ``timing.setup_queue`` triangles in flight or waiting.
+
+    The triangles wait in a :class:`TimedQueue`, which gives the stage its
+    latency and capacity, and the setup logic forms the record from the
+    queue's head: a register, so the logic sees a new triangle only when one
+    leaves, and each entry holds a triangle record (275 bits by default), not
+    its setup record (2 185).
 
     Members
     -------
@@ -40,19 +46,26 @@ class TriangleSetup(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        si = self.cfg.timing.setup_interval
+        t = self.cfg.timing
+        m.submodules.queue = queue = TimedQueue(triangle_layout(self.cfg), t.setup_queue,
+                                                t.setup_cycles, free_on_read=True)
+        si = t.setup_interval
         cool = Signal(range(max(si, 2)))
         ok = cool == 0
         m.d.comb += [
-            self.o.valid.eq(self.i.valid & ok),
-            self.i.ready.eq(self.o.ready & ok),
+            queue.i.valid.eq(self.i.valid & ok),
+            queue.i.payload.eq(self.i.payload),
+            self.i.ready.eq(queue.i.ready & ok),
         ]
-        m.d.comb += assign(self.o.payload, triangle_setup(m, self.cfg, self.i.payload,
-                                                          self.height))
         with m.If(self.i.valid & self.i.ready):
             m.d.sync += cool.eq(si - 1)
         with m.Elif(cool != 0):
             m.d.sync += cool.eq(cool - 1)
+        m.d.comb += [
+            self.o.valid.eq(queue.o.valid),
+            queue.o.ready.eq(self.o.ready),
+            *assign(self.o.payload, triangle_setup(m, self.cfg, queue.o.payload, self.height)),
+        ]
         return m
 
 
@@ -90,14 +103,11 @@ class Pipeline(wiring.Component):
         m = Module()
         cfg, t = self.cfg, self.cfg.timing
         m.submodules.setup = setup = TriangleSetup(cfg, self.height)
-        m.submodules.setup_queue = sq = TimedQueue(setup_layout(cfg), t.setup_queue,
-                                                   t.setup_cycles, free_on_read=True)
         m.submodules.rows = rows = RowUnit(cfg, self.width, self.height)
         m.submodules.row_queue = rq = TimedQueue(span_start_layout(cfg), t.row_fifo,
                                                  t.row_latency - 1, free_on_read=False)
         wiring.connect(m, wiring.flipped(self.i), setup.i)
-        wiring.connect(m, setup.o, sq.i)
-        wiring.connect(m, sq.o, rows.i)
+        wiring.connect(m, setup.o, rows.i)
         wiring.connect(m, rows.o, rq.i)
         pixel_units(m, cfg, rq.o, wiring.flipped(self.o))
         return m
