@@ -105,7 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--cells", action="store_true",
                     help="also count each point's whole pipeline at word level (yosys stat, "
                          "about a minute per point, cached): the setup and row unit's price, "
-                         "which the ECP5 flow does not finish")
+                         "which do not fit the ECP5 device")
     sw.add_argument("--jobs", type=int, default=1, help="points in parallel processes")
     sw.add_argument("--dask", metavar="ADDRESS", help="run the points on this Dask "
                     "distributed scheduler instead (tcp://host:8786)")

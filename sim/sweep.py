@@ -97,8 +97,8 @@ class Point:
     synth : ``"spans"`` to synthesise the span unit, ``"pixels"`` the span
         unit and the units after it, or ``None``
     cells : also count the whole pipeline's word-level cells (yosys
-        ``stat``: setup and row unit included, which the ECP5 flow does not
-        finish)
+        ``stat``: setup and row unit included, which do not fit the ECP5
+        device)
     """
 
     scene: str
