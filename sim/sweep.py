@@ -83,7 +83,7 @@ GRIDS = {
 }
 
 #: bump when a point's measurement changes, to invalidate cached rows
-ROW_VERSION = 3
+ROW_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -240,10 +240,12 @@ def _measure(point: Point) -> dict:
                     "fmax_mhz": rec["fmax_mhz"], "speed_grade": rec["device"]["speed"],
                     "frame_us": res.cycles.total / rec["fmax_mhz"]})
     if point.cells:
-        from .synth import word_cells
+        from .synth import multiplier_demand, word_cells
 
         c = word_cells(res.cfg, scene.width, scene.height, "pipeline")
-        row.update({"pipeline_cells": c["cells"], "pipeline_mul": c["mul"]})
+        row.update({"pipeline_cells": c["cells"], "pipeline_mul": c["mul"],
+                    "pipeline_mult18x18d": multiplier_demand(res.cfg, scene.width,
+                                                             scene.height, "pipeline")})
     return row
 
 
@@ -332,7 +334,8 @@ def report_markdown(rows: list[dict], max_lsb: float = 0.5) -> str:
     cols = ["point", "error_max_deg", "error_p99_deg", "quantisation_max_deg", "error_max_lsb",
             "image_error_max_lsb", "cycles"] + (
         ["lut4", "ff", "mult18x18d", "bram", "fmax_mhz", "frame_us"] if timed else []) + (
-        ["pipeline_cells", "pipeline_mul"] if all("pipeline_cells" in r for r in rows) else [])
+        ["pipeline_cells", "pipeline_mul", "pipeline_mult18x18d"]
+        if all("pipeline_cells" in r for r in rows) else [])
     lines = ["# Sweep report", "",
              f"{len(rows)} points. Error: the total normal error (fixed point against the "
              "ideal equal-angle reference), its maximum over the frame, also in 8-bit LSBs of "

@@ -119,6 +119,7 @@ def _run(cmd, cwd: Path, log: Path, what: str, say=None):
     if proc.returncode != 0:
         tail = log.read_text(errors="replace").splitlines()[-15:]
         kept = cache_root() / "synth" / f"failed-{log.name}"
+        kept.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(log, kept)  # the work folder goes when the build fails
         raise SynthError(f"{what} failed (log {kept}):\n" + "\n".join(tail))
 
@@ -326,16 +327,18 @@ def _block_stat(cfg: PipelineConfig, width: int, height: int, block: str, script
     top = f"arcshade_{block}"  # the pipeline's is arcshade.sim.verilog.TOP
 
     def build(d: Path):
+        # yosys runs in d and sees only relative paths: the WebAssembly build
+        # cannot open every absolute one (a cache under /tmp, for one)
+        source = d / f"{top}.v"
         if block == "pipeline":
-            source = cached_verilog(cfg, width, height, progress=say)
+            shutil.copyfile(cached_verilog(cfg, width, height, progress=say), source)
         else:
-            source = d / f"{top}.v"
             source.write_text(back.convert(block_component(cfg, width, height, block),
                                            name=top, emit_src=False), encoding="utf-8")
         if say is not None:
             say(f"yosys: {what} of the {block} (up to a minute)")
-        run = (f"read_verilog {source}; hierarchy -top {top}; {script}; "
-               f"tee -q -o {d / 'stat.json'} stat -json")
+        run = (f"read_verilog {source.name}; hierarchy -top {top}; {script}; "
+               "tee -q -o stat.json stat -json")
         _run(_tool("yosys") + ["-q", "-p", run], d, d / "yosys.log", "yosys", say)
 
     key = config_key(cfg, width, height, word_cells=script, flow=FLOW_VERSION, block=block)

@@ -142,9 +142,10 @@ def test_bad_sweep_and_advise_arguments(argv, message, tmp_path, capsys):
 
 def test_cells_add_the_whole_pipelines_word_level_count(small_grid, tmp_path, monkeypatch):
     """``--cells``: each row gains the whole pipeline's cell and multiplier
-    counts of its own configuration (``word_cells`` itself is exercised by
-    bench/effects.py and bench/baselines.py; here its plumbing), and the
-    report's table shows them."""
+    counts and the MULT18X18D it needs, of its own configuration
+    (``word_cells`` and ``multiplier_demand`` themselves are exercised by
+    bench/ and test_synth.py; here their plumbing), and the report's table
+    shows them."""
     from arcshade.sim import synth
 
     seen = []
@@ -154,6 +155,8 @@ def test_cells_add_the_whole_pipelines_word_level_count(small_grid, tmp_path, mo
         return {"cells": 1000 + len(seen), "mul": 7, "by_type": {}}
 
     monkeypatch.setattr(synth, "word_cells", fake)
+    monkeypatch.setattr(synth, "multiplier_demand",
+                        lambda cfg, width, height, block="pipeline", say=None: 200 + len(seen))
     out = tmp_path / "sweep"
     assert main(["sweep", "--scenes", "sphere", "--grid", small_grid, "--cells", "--out",
                  str(out), "-q"]) == 0
@@ -161,7 +164,10 @@ def test_cells_add_the_whole_pipelines_word_level_count(small_grid, tmp_path, mo
     assert sorted(seen) == [("per-scanline", "pipeline"), ("per-triangle", "pipeline"),
                             ("per-triangle", "pipeline")]
     assert all(r["pipeline_mul"] == 7 and r["pipeline_cells"] > 1000 for r in rows)
-    assert "pipeline_cells" in (out / "report.md").read_text()
+    # each row's MULT18X18D count is its own configuration's (taken after its cells)
+    assert all(r["pipeline_mult18x18d"] == r["pipeline_cells"] - 800 for r in rows)
+    report = (out / "report.md").read_text()
+    assert "pipeline_cells" in report and "pipeline_mult18x18d" in report
 
 
 def test_a_baseline_ranks_only_with_its_extra_units_counted():
