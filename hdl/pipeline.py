@@ -5,7 +5,7 @@ from __future__ import annotations
 from amaranth.hdl import Module, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import Interpolation, PipelineConfig
+from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
 
 from .normalise_unit import NormaliseUnit
 from .records import pixel_layout, span_start_layout
@@ -24,11 +24,14 @@ class TriangleSetup(wiring.Component):
     coefficient) ``timing.setup_cycles`` later, with up to
     ``timing.setup_queue`` triangles in flight or waiting.
 
-    The triangles wait in a :class:`TimedQueue`, which gives the stage its
-    latency and capacity, and the setup logic forms the record from the
-    queue's head: a register, so the logic sees a new triangle only when one
-    leaves, and each entry holds a triangle record (275 bits by default), not
-    its setup record (2 185).
+    An accepted triangle is held in a register for one cycle; the setup
+    logic forms its record from that register, and a :class:`TimedQueue`
+    (latency ``setup_cycles - 1``) gives the stage the rest of its latency
+    and its capacity. The held triangle counts against the queue's capacity
+    from the cycle after it is accepted, as if it were already written, so
+    the stage accepts in exactly the cycles a queue written on acceptance
+    would. The logic therefore reads a register, not the input port, and
+    the row unit reads the queue's entries, not the logic.
 
     Members
     -------
@@ -37,6 +40,9 @@ class TriangleSetup(wiring.Component):
     """
 
     def __init__(self, cfg: PipelineConfig, height: int):
+        if cfg.timing.setup_cycles < 2:
+            raise ConfigError(f"timing.setup_cycles = {cfg.timing.setup_cycles}: the RTL "
+                              "pipeline needs at least 2 (the setup's input register)")
         self.cfg = cfg
         self.height = height
         super().__init__({
@@ -47,25 +53,25 @@ class TriangleSetup(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         t = self.cfg.timing
-        m.submodules.queue = queue = TimedQueue(triangle_layout(self.cfg), t.setup_queue,
-                                                t.setup_cycles, free_on_read=True)
+        m.submodules.queue = queue = TimedQueue(setup_layout(self.cfg), t.setup_queue,
+                                                t.setup_cycles - 1, free_on_read=True)
+        held = Signal(triangle_layout(self.cfg))
+        pending = Signal()  # `held` is written into the queue in this cycle
         si = t.setup_interval
         cool = Signal(range(max(si, 2)))
-        ok = cool == 0
-        m.d.comb += [
-            queue.i.valid.eq(self.i.valid & ok),
-            queue.i.payload.eq(self.i.payload),
-            self.i.ready.eq(queue.i.ready & ok),
-        ]
-        with m.If(self.i.valid & self.i.ready):
-            m.d.sync += cool.eq(si - 1)
+        m.d.comb += self.i.ready.eq((cool == 0) & (queue.level + pending < t.setup_queue))
+        take = self.i.valid & self.i.ready
+        m.d.sync += pending.eq(take)
+        with m.If(take):
+            m.d.sync += [held.eq(self.i.payload), cool.eq(si - 1)]
         with m.Elif(cool != 0):
             m.d.sync += cool.eq(cool - 1)
+        # the queue always has room for `held`: it was counted when accepted
         m.d.comb += [
-            self.o.valid.eq(queue.o.valid),
-            queue.o.ready.eq(self.o.ready),
-            *assign(self.o.payload, triangle_setup(m, self.cfg, queue.o.payload, self.height)),
+            queue.i.valid.eq(pending),
+            *assign(queue.i.payload, triangle_setup(m, self.cfg, held, self.height)),
         ]
+        wiring.connect(m, queue.o, wiring.flipped(self.o))
         return m
 
 
@@ -90,7 +96,8 @@ class Pipeline(wiring.Component):
     def __init__(self, cfg: PipelineConfig, width: int, height: int):
         t = cfg.timing
         if t.row_latency < 2:
-            raise ValueError("the pipeline needs timing.row_latency >= 2")
+            raise ConfigError(f"timing.row_latency = {t.row_latency}: the RTL pipeline needs "
+                              "at least 2 (the span start's queue)")
         self.cfg = cfg
         self.width = width
         self.height = height

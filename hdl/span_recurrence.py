@@ -5,7 +5,7 @@ from __future__ import annotations
 from amaranth.hdl import Module, Signal, signed, unsigned
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import Form, Interpolation, PipelineConfig
+from arcshade.model.config import ConfigError, Form, Interpolation, PipelineConfig
 from arcshade.model.fixed import Overflow
 
 from .arc import ArcLogic
@@ -53,7 +53,8 @@ class SpanRecurrence(wiring.Component):
 
     def __init__(self, cfg: PipelineConfig):
         if cfg.timing.pixel_latency < 1:
-            raise ValueError("the span unit needs timing.pixel_latency >= 1")
+            raise ConfigError(f"timing.pixel_latency = {cfg.timing.pixel_latency}: the RTL "
+                              "span unit needs at least 1")
         self.cfg = cfg
         super().__init__({
             "i": In(stream.Signature(span_start_layout(cfg))),

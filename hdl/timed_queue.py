@@ -34,6 +34,9 @@ class TimedQueue(wiring.Component):
     -------
     i : ``In(stream.Signature(layout))``
     o : ``Out(stream.Signature(layout))``
+    level : ``Out(range(depth + 1))`` -- entries held, less one read in this
+        cycle: a stage in front of the queue that writes a cycle after it
+        accepts counts its pending entry against ``depth - level``
     """
 
     def __init__(self, layout, depth: int, delay: int, free_on_read: bool):
@@ -46,6 +49,7 @@ class TimedQueue(wiring.Component):
         super().__init__({
             "i": In(stream.Signature(layout)),
             "o": Out(stream.Signature(layout)),
+            "level": Out(range(depth + 1)),
         })
 
     def elaborate(self, platform):
@@ -66,8 +70,9 @@ class TimedQueue(wiring.Component):
             self.o.payload.eq(data[head]),
             read.eq(self.o.valid & self.o.ready),
         ]
+        m.d.comb += self.level.eq(count - read)
         if self.free_on_read:
-            m.d.comb += self.i.ready.eq((count - read) < depth)
+            m.d.comb += self.i.ready.eq(self.level < depth)
         else:
             m.d.comb += self.i.ready.eq(count < depth)
         m.d.comb += write.eq(self.i.valid & self.i.ready)

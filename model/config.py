@@ -212,13 +212,13 @@ class PipelineConfig:
             "formats.subpixel_bits": (f.subpixel_bits, 1, 8),
             "method.lookahead": (m.lookahead, 1, 16),
             "method.subdivide_depth": (m.subdivide_depth, 0, 8),
-            "timing.setup_cycles": (t.setup_cycles, 1, 10_000),
+            "timing.setup_cycles": (t.setup_cycles, 2, 10_000),
             "timing.setup_interval": (t.setup_interval, 1, 10_000),
             "timing.setup_queue": (t.setup_queue, 1, 1024),
             "timing.row_interval": (t.row_interval, 1, 1000),
-            "timing.row_latency": (t.row_latency, 0, 1000),
+            "timing.row_latency": (t.row_latency, 2, 1000),
             "timing.row_fifo": (t.row_fifo, 1, 1024),
-            "timing.pixel_latency": (t.pixel_latency, 0, 1000),
+            "timing.pixel_latency": (t.pixel_latency, 1, 1000),
         }
         for key, (v, lo, hi) in ranges.items():
             if not lo <= v <= hi:

@@ -85,6 +85,9 @@ def _parser() -> argparse.ArgumentParser:
     sy.add_argument("--height", type=int, default=256, help="screen height (default 256)")
     sy.add_argument("--out", metavar="DIR", type=Path, default=Path("out/synth"),
                     help="output folder for synth.json (default: out/synth/)")
+    sy.add_argument("--no-fit-check", action="store_true",
+                    help="run the flow even when the block's multipliers, counted before "
+                    "resource sharing, exceed the device's")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress")
 
     sw = sub.add_parser("sweep", help="what each accuracy knob costs: errors, cycles (and "
@@ -103,9 +106,10 @@ def _parser() -> argparse.ArgumentParser:
                          "the shading) on the ECP5 (minutes per point, cached): area, fmax "
                          "and time per frame")
     sw.add_argument("--cells", action="store_true",
-                    help="also count each point's whole pipeline at word level (yosys stat, "
-                         "about a minute per point, cached): the setup and row unit's price, "
-                         "which do not fit the ECP5 device")
+                    help="also count each point's whole pipeline at word level and its "
+                         "MULT18X18D (two yosys passes of a minute or two per point, cached): "
+                         "the price of the setup and the row unit, which the ECP5 flow cannot "
+                         "place whole")
     sw.add_argument("--jobs", type=int, default=1, help="points in parallel processes")
     sw.add_argument("--dask", metavar="ADDRESS", help="run the points on this Dask "
                     "distributed scheduler instead (tcp://host:8786)")
@@ -259,7 +263,7 @@ def _cmd_synth(args) -> int:
 
     try:
         rec = synthesise(cfg, args.width, args.height, block=args.block, speed=args.speed,
-                         progress=say)
+                         fit_check=not args.no_fit_check, progress=say)
     except SynthError as e:
         print(f"arcshade: synthesis failed: {e}", file=sys.stderr)
         return 1

@@ -231,8 +231,11 @@ def _verilog_of(component, name: str) -> str:
 
 
 def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pipeline",
-               speed: int = 6, progress=None) -> dict:
-    """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record."""
+               speed: int = 6, fit_check: bool = True, progress=None) -> dict:
+    """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record.
+
+    With ``fit_check``, first :func:`multiplier_demand`: a block whose count
+    exceeds the device's MULT18X18D raises :class:`DoesNotFit` before the flow."""
     if speed not in SPEEDS:
         raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
     if block not in BLOCKS:
@@ -257,7 +260,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         run_flow(d / "design.v", "design", speed, d, say)
 
     demand = multiplier_demand(cfg, width, height, block, say)
-    if demand > DEVICE_MULTIPLIERS:
+    if fit_check and demand > DEVICE_MULTIPLIERS:
         raise DoesNotFit(_does_not_fit(cfg, width, height, block, demand, say))
     probe = read_flow(cached_dir("synth", config_key(
         None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir), "probe")
@@ -301,18 +304,21 @@ def summary_lines(rec: dict) -> list[str]:
 
 
 def _does_not_fit(cfg, width, height, block, demand, say) -> str:
+    """The refusal's one line."""
     where = ""
     if block == "pipeline":  # say which blocks take them: the queues have no multiplies
         parts = {b: multiplier_demand(cfg, width, height, b, say)
                  for b in ("setup", "rows", "pixels")}
         names = {"setup": "triangle setup", "rows": "row unit", "pixels": "pixel units"}
         where = " (" + ", ".join(f"{names[b]} {n}" for b, n in parts.items()) + ")"
-    return (f"the {block} needs {demand} MULT18X18D{where}; the {DEVICE['part']} has "
-            f"{DEVICE_MULTIPLIERS}, so it cannot be placed: docs/synthesis.md#what-fits")
+    return (f"the {block} maps to {demand} MULT18X18D before resource sharing{where}; the "
+            f"{DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it cannot be placed unless yosys's "
+            f"share pass merges {demand - DEVICE_MULTIPLIERS} of them (--no-fit-check runs the "
+            "flow anyway; docs/synthesis.md#what-fits)")
 
 
 #: the word-level pass of :func:`word_cells`: no technology mapping, so it
-#: finishes on the whole pipeline (about a minute) where ``synth_ecp5`` does not
+#: finishes on the whole pipeline (about a minute), which does not fit the device
 WORD_LEVEL = "proc; flatten; opt -fast; wreduce; opt_clean"
 
 
@@ -323,8 +329,9 @@ def _block_stat(cfg: PipelineConfig, width: int, height: int, block: str, script
     from amaranth.back import verilog as back
 
     from .build_cache import cached_verilog
+    from .verilog import TOP
 
-    top = f"arcshade_{block}"  # the pipeline's is arcshade.sim.verilog.TOP
+    top = TOP if block == "pipeline" else f"arcshade_{block}"
 
     def build(d: Path):
         # yosys runs in d and sees only relative paths: the WebAssembly build
@@ -365,9 +372,11 @@ def word_cells(cfg: PipelineConfig, width: int, height: int, block: str = "pipel
 #: become one MULT18X18D, the slices narrower than 2 bits stay in LUTs
 MULTIPLIER_MAP = ("techmap -map +/mul2dsp.v -D DSP_A_MAXWIDTH=18 -D DSP_B_MAXWIDTH=18 "
                   "-D DSP_A_MINWIDTH=2 -D DSP_B_MINWIDTH=2 -D DSP_NAME=$__MUL18X18")
-#: the steps of ``synth_ecp5`` up to its multiplier mapping, without ``share``
-#: (a SAT search for operators to share, which runs for hours on the triangle
-#: setup and finds none: its multiplies all run at once)
+#: the steps of ``synth_ecp5`` up to its multiplier mapping, without ``share``:
+#: a SAT search for operators whose results are used only in exclusive mux
+#: branches, which had not finished after five minutes on the triangle setup.
+#: It can only merge multiplies, so the count is an upper bound (exact on the
+#: span units, where the full flow finishes)
 DEMAND_FLOW = ("proc; flatten; opt_expr; opt_clean; opt -nodffe -nosdff; wreduce; "
                f"peepopt; opt_clean; {MULTIPLIER_MAP}")
 
@@ -378,6 +387,7 @@ def multiplier_demand(cfg: PipelineConfig, width: int, height: int, block: str =
     (cached by configuration, screen and block): seconds for a block, under a
     minute for the pipeline, where the whole flow takes hours. Counted
     before :func:`synthesise` runs the flow, to refuse a design the device
-    cannot hold."""
+    cannot hold. Counted on the block alone: the pin harness the flow wraps
+    it in (:class:`SerialHarness`) multiplies nothing."""
     design = _block_stat(cfg, width, height, block, DEMAND_FLOW, "multiplier count", say)
     return int(design.get("num_cells_by_type", {}).get("$__MUL18X18", 0))

@@ -89,12 +89,13 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
                  "--height", "32", "--out", str(tmp_path / "o"), "-q"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
-    m = re.search(r"the pipeline needs (\d+) MULT18X18D \(triangle setup (\d+), row unit "
-                  r"(\d+), pixel units (\d+)\); the LFE5U-85F has 156, so it cannot be placed",
-                  err)
+    m = re.search(r"the pipeline maps to (\d+) MULT18X18D before resource sharing \(triangle "
+                  r"setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F has 156, "
+                  r"so it cannot be placed unless yosys's share pass merges (\d+) of them", err)
     assert m, err
-    total, *parts = map(int, m.groups())
-    # the queues between the blocks multiply nothing
-    assert total == sum(parts) > synth.DEVICE_MULTIPLIERS
+    total, *parts, over = map(int, m.groups())
+    # observed, not guaranteed (flattened, a block can lose logic to its
+    # neighbour's constants): the queues between the blocks multiply nothing
+    assert total == sum(parts) == synth.DEVICE_MULTIPLIERS + over
     assert parts[2] == 3  # the span unit's three lanes, as the flow maps them (above)
     assert not (tmp_path / "o").exists()
