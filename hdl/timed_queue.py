@@ -18,7 +18,8 @@ class TimedQueue(wiring.Component):
     cycle it was written in.
 
     It stands for a stage of fixed latency and bounded capacity: the setup
-    unit (latency ``setup_cycles``, ``setup_queue`` triangles in flight) and
+    unit (latency ``setup_cycles - 1`` behind its input register,
+    ``setup_queue`` triangles in flight) and
     the row unit's span-start queue (latency ``row_latency - 1``,
     ``row_fifo`` entries).
 
