@@ -40,9 +40,6 @@ class TriangleSetup(wiring.Component):
     """
 
     def __init__(self, cfg: PipelineConfig, height: int):
-        if cfg.timing.setup_cycles < 2:
-            raise ConfigError(f"timing.setup_cycles = {cfg.timing.setup_cycles}: the RTL "
-                              "pipeline needs at least 2 (the setup's input register)")
         self.cfg = cfg
         self.height = height
         super().__init__({
@@ -51,8 +48,11 @@ class TriangleSetup(wiring.Component):
         })
 
     def elaborate(self, platform):
-        m = Module()
         t = self.cfg.timing
+        if t.setup_cycles < 2:
+            raise ConfigError(f"timing.setup_cycles = {t.setup_cycles}: the RTL pipeline "
+                              "needs at least 2 (the setup's input register)")
+        m = Module()
         m.submodules.queue = queue = TimedQueue(setup_layout(self.cfg), t.setup_queue,
                                                 t.setup_cycles - 1, free_on_read=True)
         held = Signal(triangle_layout(self.cfg))

@@ -1,0 +1,136 @@
+"""``TimedQueue`` and the setup stage's hand-off, cycle by cycle, against a
+reference queue in Python under random ``valid`` and ``ready``.
+
+The setup stage holds an accepted triangle in an input register for a cycle
+and writes its setup record into the queue behind it; it must accept, and
+offer, in exactly the cycles of a queue written on acceptance with latency
+``setup_cycles`` (the schedule the cycle model replays)."""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+
+import pytest
+from amaranth.hdl import Fragment, unsigned
+from amaranth.sim import Simulator
+from arcshade.hdl.pipeline import TriangleSetup
+from arcshade.hdl.timed_queue import TimedQueue
+from arcshade.model.config import ConfigError, PipelineConfig
+
+from .hard_cases import CONFIGS
+
+
+class ReferenceQueue:
+    """Entries readable ``delay`` cycles after the cycle they were written
+    in; ``free_on_read``: an entry read in a cycle is free in that cycle."""
+
+    def __init__(self, depth, delay, free_on_read):
+        self.depth, self.delay, self.free_on_read = depth, delay, free_on_read
+        self.entries = []  # (payload, due)
+
+    def outputs(self, now, o_ready):
+        valid = bool(self.entries) and now >= self.entries[0][1]
+        read = valid and o_ready
+        level = len(self.entries) - read
+        i_ready = level < self.depth if self.free_on_read else len(self.entries) < self.depth
+        head = self.entries[0][0] if valid else None
+        return valid, read, level, i_ready, head
+
+    def step(self, now, read, write, payload):
+        if read:
+            self.entries.pop(0)
+        if write:
+            self.entries.append((payload, now + self.delay))
+
+
+def pattern(seed, cycles, p_valid, p_ready):
+    rng = random.Random(seed)
+    return [(rng.random() < p_valid, rng.random() < p_ready) for _ in range(cycles)]
+
+
+@pytest.mark.parametrize("depth, delay, free_on_read", [
+    (1, 1, True), (1, 3, False), (2, 1, False), (3, 5, True), (4, 2, True)])
+def test_timed_queue_matches_the_reference(depth, delay, free_on_read):
+    dut = TimedQueue(unsigned(8), depth, delay, free_on_read)
+    ref = ReferenceQueue(depth, delay, free_on_read)
+    steps = pattern(depth * 10 + delay, 300, 0.6, 0.5)
+    mismatches = []
+
+    async def tb(ctx):
+        value = 0
+        for now, (valid, ready) in enumerate(steps):
+            ctx.set(dut.i.valid, valid)
+            ctx.set(dut.i.payload, value)
+            ctx.set(dut.o.ready, ready)
+            want_valid, read, level, i_ready, head = ref.outputs(now, ready)
+            got = (ctx.get(dut.o.valid), ctx.get(dut.level), ctx.get(dut.i.ready))
+            if got != (want_valid, level, i_ready) or \
+                    (want_valid and ctx.get(dut.o.payload) != head):
+                mismatches.append((now, got, (want_valid, level, i_ready)))
+            write = valid and i_ready
+            ref.step(now, read, write, value)
+            value = (value + write) & 0xFF
+            await ctx.tick()
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-6)
+    sim.add_testbench(tb)
+    sim.run()
+    assert mismatches == []
+
+
+@pytest.mark.parametrize("interval", [1, 3])
+def test_the_setup_stage_hands_off_as_a_queue_written_on_acceptance(interval):
+    """Random ``valid`` and ``ready``, a setup queue of 2: ``i.ready``,
+    ``o.valid`` and the triangle index offered are those of a queue written
+    in the cycle of acceptance, ``setup_cycles`` long. With an interval of 1
+    a triangle may arrive while the one before it is still in the input
+    register, which then counts against the queue."""
+    cfg = CONFIGS["narrow"][0].replace(timing={"setup_queue": 2, "setup_interval": interval,
+                                               "setup_cycles": 5})
+    t = cfg.timing
+    dut = TriangleSetup(cfg, height=64)
+    ref = ReferenceQueue(t.setup_queue, t.setup_cycles, free_on_read=True)
+    steps = pattern(7, 160, 0.7, 0.4)
+    mismatches, taken, full = [], [], []
+
+    async def tb(ctx):
+        cool, tri = 0, 0
+        for now, (valid, ready) in enumerate(steps):
+            ctx.set(dut.i.valid, valid)
+            ctx.set(dut.i.payload.tri, tri)
+            ctx.set(dut.o.ready, ready)
+            want_valid, read, _, room, head = ref.outputs(now, ready)
+            want_ready = cool == 0 and room
+            got = (ctx.get(dut.i.ready), ctx.get(dut.o.valid))
+            if got != (want_ready, want_valid) or \
+                    (want_valid and ctx.get(dut.o.payload.tri) != head):
+                mismatches.append((now, got, (want_ready, want_valid)))
+            take = valid and want_ready
+            if valid and cool == 0 and not room:
+                full.append(now)
+            ref.step(now, read, take, tri)
+            cool = t.setup_interval - 1 if take else max(cool - 1, 0)
+            if take:
+                taken.append(now)
+                tri += 1
+            await ctx.tick()
+
+    sim = Simulator(dut)
+    sim.add_clock(1e-6)
+    sim.add_testbench(tb)
+    sim.run()
+    assert mismatches == []
+    # the pattern exercises both limits: the interval and a full queue
+    assert len(taken) >= 10 and len(full) >= 5
+
+
+def test_the_setup_stage_needs_its_input_register():
+    # the configuration refuses it (tests/test_cli.py); the stage says why
+    # to a caller that builds its timing by hand
+    cfg = PipelineConfig()
+    # this instance only, past the configuration's own check
+    object.__setattr__(cfg, "timing", dataclasses.replace(cfg.timing, setup_cycles=1))
+    with pytest.raises(ConfigError, match="setup_cycles = 1: the RTL pipeline needs at least 2"):
+        Fragment.get(TriangleSetup(cfg, height=64), None)
