@@ -26,7 +26,8 @@ from .verilog import TOP
 __all__ = ["build", "run"]
 
 #: C++ optimisation: -O1 builds in about half the time of -O2 and runs as fast
-#: on this design (its logic is one large evaluation per cycle)
+#: on this design (its logic is one large evaluation per cycle); one thread,
+#: since ``--threads 2`` ran a 1024 x 1024 frame 1.4x slower (docs/benchmarks.md)
 CXX_FLAGS = "-O1"
 
 
