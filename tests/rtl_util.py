@@ -1,4 +1,5 @@
-"""Evaluating combinational Amaranth expressions in the simulator."""
+"""Running Amaranth logic in the simulator: combinational expressions, and
+clocked designs driven by a testbench."""
 
 from __future__ import annotations
 
@@ -46,3 +47,12 @@ def comb(m, expr, shape) -> Signal:
     s = Signal(shape)
     m.d.comb += s.eq(expr)
     return s
+
+
+def run_clocked(dut, testbench) -> None:
+    """Simulate ``dut`` with one clock, driven by ``testbench(ctx)`` (an
+    async function that sets inputs, reads outputs and awaits ticks)."""
+    sim = Simulator(dut)
+    sim.add_clock(1e-6)
+    sim.add_testbench(testbench)
+    sim.run()

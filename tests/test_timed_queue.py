@@ -13,12 +13,12 @@ import random
 
 import pytest
 from amaranth.hdl import Fragment, unsigned
-from amaranth.sim import Simulator
 from arcshade.hdl.pipeline import TriangleSetup
 from arcshade.hdl.timed_queue import TimedQueue
 from arcshade.model.config import ConfigError, PipelineConfig
 
 from .hard_cases import CONFIGS
+from .rtl_util import run_clocked
 
 
 class ReferenceQueue:
@@ -73,10 +73,7 @@ def test_timed_queue_matches_the_reference(depth, delay, free_on_read):
             value = (value + write) & 0xFF
             await ctx.tick()
 
-    sim = Simulator(dut)
-    sim.add_clock(1e-6)
-    sim.add_testbench(tb)
-    sim.run()
+    run_clocked(dut, tb)
     assert mismatches == []
 
 
@@ -117,10 +114,7 @@ def test_the_setup_stage_hands_off_as_a_queue_written_on_acceptance(interval):
                 tri += 1
             await ctx.tick()
 
-    sim = Simulator(dut)
-    sim.add_clock(1e-6)
-    sim.add_testbench(tb)
-    sim.run()
+    run_clocked(dut, tb)
     assert mismatches == []
     # the pattern exercises both limits: the interval and a full queue
     assert len(taken) >= 10 and len(full) >= 5
