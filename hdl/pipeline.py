@@ -2,20 +2,36 @@
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Signal
+from amaranth.hdl import Module, Mux, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
+from arcshade.model.geometry import EDGE_ENDS
 
 from .normalise_unit import NormaliseUnit
-from .records import pixel_layout, span_start_layout
+from .records import LANES, pixel_layout, span_start_layout
 from .row_unit import RowUnit
+from .scaled import node
 from .shading_unit import ShadingUnit
 from .span_recurrence import SpanRecurrence
 from .timed_queue import TimedQueue
-from .triangle_setup import assign, setup_layout, triangle_layout, triangle_setup
+from .triangle_setup import (
+    assign,
+    edge_layout,
+    edge_setup,
+    needs_subdivision,
+    setup_layout,
+    sort_vertices,
+    triangle_fields,
+    triangle_layout,
+    triangle_setup,
+)
 
 __all__ = ["TriangleSetup", "Pipeline", "PixelUnits", "pixel_units"]
+
+
+#: cycles the shared edge datapath takes for a triangle: one per edge
+EDGE_CYCLES = 3
 
 
 class TriangleSetup(wiring.Component):
@@ -24,14 +40,22 @@ class TriangleSetup(wiring.Component):
     coefficient) ``timing.setup_cycles`` later, with up to
     ``timing.setup_queue`` triangles in flight or waiting.
 
-    An accepted triangle is held in a register for one cycle; the setup
-    logic forms its record from that register, and a :class:`TimedQueue`
-    (latency ``setup_cycles - 1``) gives the stage the rest of its latency
-    and its capacity. The held triangle counts against the queue's capacity
-    from the cycle after it is accepted, as if it were already written, so
-    the stage accepts in exactly the cycles a queue written on acceptance
-    would. The logic therefore reads a register, not the input port, and
-    the row unit reads the queue's entries, not the logic.
+    An accepted triangle is held in a register. When the timing leaves room
+    (``setup_interval >= 3`` and ``setup_cycles >= 4``: the default's 8 and
+    40 do), one edge datapath forms the three edges in the three cycles after
+    acceptance, one per cycle, and the record is written into a
+    :class:`TimedQueue` (latency ``setup_cycles - 3``) in the third; the
+    edge arithmetic is most of the setup's multipliers, so this divides them
+    by nearly three. Otherwise three copies form the record in the cycle
+    after acceptance (latency ``setup_cycles - 1``). The queue gives the stage
+    the rest of its latency and its capacity.
+
+    The held triangle counts against the queue's capacity from the cycle
+    after it is accepted, as if it were already written, so the stage
+    accepts in exactly the cycles a queue written on acceptance would, and
+    offers each record in the same cycle either way. The logic reads a
+    register, not the input port, and the row unit reads the queue's
+    entries, not the logic.
 
     Members
     -------
@@ -47,32 +71,79 @@ class TriangleSetup(wiring.Component):
             "o": Out(stream.Signature(setup_layout(cfg))),
         })
 
-    def elaborate(self, platform):
+    @property
+    def shares_edges(self) -> bool:
+        """One edge datapath serves the three edges, one per cycle."""
         t = self.cfg.timing
+        return t.setup_interval >= EDGE_CYCLES and t.setup_cycles >= EDGE_CYCLES + 1
+
+    def elaborate(self, platform):
+        cfg, t = self.cfg, self.cfg.timing
         if t.setup_cycles < 2:
             raise ConfigError(f"timing.setup_cycles = {t.setup_cycles}: the RTL pipeline "
                               "needs at least 2 (the setup's input register)")
         m = Module()
-        m.submodules.queue = queue = TimedQueue(setup_layout(self.cfg), t.setup_queue,
-                                                t.setup_cycles - 1, free_on_read=True)
-        held = Signal(triangle_layout(self.cfg))
-        pending = Signal()  # `held` is written into the queue in this cycle
+        cycles = EDGE_CYCLES if self.shares_edges else 1
+        m.submodules.queue = queue = TimedQueue(setup_layout(cfg), t.setup_queue,
+                                                t.setup_cycles - cycles, free_on_read=True)
+        held = Signal(triangle_layout(cfg))
+        pending = Signal()  # `held` is not yet written into the queue
+        step = Signal(range(cycles))  # cycles since it was accepted, less one
+        write = Signal()
         si = t.setup_interval
         cool = Signal(range(max(si, 2)))
-        m.d.comb += self.i.ready.eq((cool == 0) & (queue.level + pending < t.setup_queue))
-        take = self.i.valid & self.i.ready
-        m.d.sync += pending.eq(take)
-        with m.If(take):
-            m.d.sync += [held.eq(self.i.payload), cool.eq(si - 1)]
-        with m.Elif(cool != 0):
-            m.d.sync += cool.eq(cool - 1)
-        # the queue always has room for `held`: it was counted when accepted
         m.d.comb += [
-            queue.i.valid.eq(pending),
-            *assign(queue.i.payload, triangle_setup(m, self.cfg, held, self.height)),
+            self.i.ready.eq((cool == 0) & (queue.level + pending < t.setup_queue)),
+            write.eq(pending & (step == cycles - 1)),
         ]
+        take = self.i.valid & self.i.ready
+        with m.If(take):
+            m.d.sync += [held.eq(self.i.payload), cool.eq(si - 1), pending.eq(1), step.eq(0)]
+        with m.Else():
+            with m.If(cool != 0):
+                m.d.sync += cool.eq(cool - 1)
+            with m.If(write):
+                m.d.sync += pending.eq(0)
+            with m.Elif(pending):
+                m.d.sync += step.eq(step + 1)
+
+        if self.shares_edges:
+            record = self.shared_edge_record(m, held, step, pending)
+        else:
+            record = triangle_setup(m, cfg, held, self.height)
+        # the queue always has room for `held`: it was counted when accepted
+        m.d.comb += [queue.i.valid.eq(write), *assign(queue.i.payload, record)]
         wiring.connect(m, queue.o, wiring.flipped(self.o))
         return m
+
+    def shared_edge_record(self, m: Module, held, step, pending) -> dict:
+        """The record of ``held`` with one edge datapath: in the cycle with
+        ``step == e`` it forms edge ``e``; the first two are kept in
+        registers (``held`` stays until the record is written, as
+        ``setup_interval >= 3``), the third is used as it is formed."""
+        cfg = self.cfg
+        x, y, n = sort_vertices(m, cfg, held)
+        record = triangle_fields(m, cfg, x, y, n, self.height)
+        record["tri"] = held.tri
+
+        def at(end, values):
+            # the vertex value at this cycle's edge's top (end 0) or bottom (1)
+            k = EDGE_ENDS[:, end].tolist()
+            return node(m, Mux(step == 0, values[k[0]], Mux(step == 1, values[k[1]], values[k[2]])))
+
+        top, bot = ((at(end, x), at(end, y), [at(end, [v[i] for v in n]) for i in range(LANES)])
+                    for end in (0, 1))
+        edge, chord = edge_setup(m, cfg, top, bot)
+        kept = [Signal(edge_layout(cfg), name=f"edge_{e}") for e in range(EDGE_CYCLES - 1)]
+        flagged = Signal()  # an earlier edge of `held` needs subdivision
+        for e, reg in enumerate(kept):
+            with m.If(pending & (step == e)):
+                m.d.sync += assign(reg, edge)
+        with m.If(pending):
+            m.d.sync += flagged.eq(needs_subdivision(cfg, chord) | ((step != 0) & flagged))
+        record["edges"] = [*kept, edge]
+        record["subdivide"] = flagged | needs_subdivision(cfg, chord)
+        return record
 
 
 class Pipeline(wiring.Component):

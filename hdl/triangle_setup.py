@@ -101,15 +101,11 @@ def first_row(y, s):
     return (Value.cast(y) - (1 << s >> 1) + (1 << s) - 1) >> s
 
 
-def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
-    """The setup logic of one triangle record (a view of
-    :func:`triangle_layout`): a dict of values for :func:`setup_layout`."""
+def sort_vertices(m: Module, cfg: PipelineConfig, rec):
+    """The vertices of triangle record ``rec`` sorted by ``(y, x)``, stably
+    (three compare-and-swaps): lists ``x``, ``y`` of three values and ``n``
+    of three lane vectors (the normals with their guard bits)."""
     f = cfg.formats
-    s = f.subpixel_bits
-    one, half = 1 << s, (1 << s) >> 1
-    al = ArcLogic(m, cfg)
-
-    # -- sort the vertices by (y, x), stably: three compare-and-swaps
     vx = [Value.cast(rec.v[k].x) for k in range(3)]
     vy = [Value.cast(rec.v[k].y) for k in range(3)]
     # a Gouraud record's intensity is the first lane; the others are zero,
@@ -134,10 +130,54 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     items[0], items[1] = cswap(items[0], items[1])
     items[1], items[2] = cswap(items[1], items[2])
     items[0], items[1] = cswap(items[0], items[1])
-    x = [it[0] for it in items]
-    y = [it[1] for it in items]
-    n = [it[2] for it in items]
+    return [it[0] for it in items], [it[1] for it in items], [it[2] for it in items]
 
+
+def edge_setup(m: Module, cfg: PipelineConfig, top, bot) -> tuple[dict, Value]:
+    """One edge from its top and bottom vertices (each ``(x, y, n)`` of
+    sorted values, as :func:`sort_vertices` gives them): a dict of values
+    for :func:`edge_layout`, and the edge's chord word (for the
+    subdivision flag, :func:`needs_subdivision`)."""
+    f = cfg.formats
+    s = f.subpixel_bits
+    one, half = 1 << s, (1 << s) >> 1
+    al = ArcLogic(m, cfg)
+    (xa, ya, na), (xb, yb, nb) = top, bot
+    dy = node(m, yb - ya)
+    dx = node(m, xb - xa)
+    er = node(m, first_row(ya, s))
+    offset = node(m, (er * one + half - ya) << (f.offset_frac - s))
+    inv = al.scaled(one, 0).div(m, al.scaled(dy, 0))
+    d = al.short_offset(offset, inv)
+    chord = al.chord_x(na, nb)
+    if cfg.method.linear:
+        k = al.no_coefficient()
+        n0, d1 = al.linear_start(na, nb, d, inv.minimum_one())
+    else:
+        k = al.arc_coefficient(chord, inv.minimum_one())
+        n0, d1 = al.arc_start(na, nb, d, k)
+    c1, cp = al.recurrence_coefficients(k)
+    init, phase = al.prologue(n0, d1, c1)
+    recip = node(m, (1 << OFFSET_RECIP_BITS) // Mux(dy > 0, dy * one, one))
+    return {
+        "ax": xa, "ay": ya, "dx": dx, "dy": dy, "first_row": er, "recip": recip,
+        "init": init, "phase": phase,
+        "coef": al.prepare(cp if cfg.method.lookahead > 1 else c1),
+    }, chord
+
+
+def needs_subdivision(cfg: PipelineConfig, chord) -> Value:
+    """An edge's chord word says its cosine is below ``subdivide_below``."""
+    return Value.cast(chord) > chord_limit(cfg)
+
+
+def triangle_fields(m: Module, cfg: PipelineConfig, x, y, n, height: int) -> dict:
+    """Everything of a setup record but its edges and subdivision flag, from
+    the sorted vertices: a dict of values for :func:`setup_layout`."""
+    f = cfg.formats
+    s = f.subpixel_bits
+    one, half = 1 << s, (1 << s) >> 1
+    al = ArcLogic(m, cfg)
     dx01, dy01 = node(m, x[1] - x[0]), node(m, y[1] - y[0])
     dy02 = node(m, y[2] - y[0])
     cross = node(m, dx01 * dy02 - dy01 * (x[2] - x[0]))
@@ -147,41 +187,10 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     y_last = node(m, (y[2] - half) >> s)
     y_last = node(m, Mux(y_last > height - 1, height - 1, y_last))
     rows = node(m, Mux(live & (y_last >= y_first), y_last - y_first + 1, 0))
-
-    edges = []
-    chords = []
-    for e in range(3):
-        top, bot = int(EDGE_ENDS[e, 0]), int(EDGE_ENDS[e, 1])
-        na, nb = n[top], n[bot]
-        dy = node(m, y[bot] - y[top])
-        dx = node(m, x[bot] - x[top])
-        er = node(m, first_row(y[top], s))
-        offset = node(m, (er * one + half - y[top]) << (f.offset_frac - s))
-        inv = al.scaled(one, 0).div(m, al.scaled(dy, 0))
-        d = al.short_offset(offset, inv)
-        chords.append(al.chord_x(na, nb))  # the three edges are the three pairs
-        if cfg.method.linear:
-            k = al.no_coefficient()
-            n0, d1 = al.linear_start(na, nb, d, inv.minimum_one())
-        else:
-            k = al.arc_coefficient(chords[-1], inv.minimum_one())
-            n0, d1 = al.arc_start(na, nb, d, k)
-        c1, cp = al.recurrence_coefficients(k)
-        init, phase = al.prologue(n0, d1, c1)
-        recip = node(m, (1 << OFFSET_RECIP_BITS) // Mux(dy > 0, dy * one, one))
-        edges.append({
-            "ax": x[top], "ay": y[top], "dx": dx, "dy": dy, "first_row": er, "recip": recip,
-            "init": init, "phase": phase,
-            "coef": al.prepare(cp if cfg.method.lookahead > 1 else c1),
-        })
-
-    limit = chord_limit(cfg)
     out = {
-        "tri": rec.tri, "v": [{"x": x[k], "y": y[k]} for k in range(3)],
+        "v": [{"x": x[k], "y": y[k]} for k in range(3)],
         "flip": cross < 0, "long_left": cross > 0,
-        "subdivide": sum((c > limit) for c in chords) != 0,
-        "first_row": y_first, "rows": rows,
-        "mid_y": y[1], "edges": edges,
+        "first_row": y_first, "rows": rows, "mid_y": y[1],
         "k": {"mant": 0, "exp": 0}, "inv_m": {"mant": 0, "exp": 0},
     }
     if cfg.method.mode is Mode.PER_TRIANGLE:
@@ -197,6 +206,20 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
         k = al.arc_coefficient(x3, inv_m.minimum_one())
         out["k"] = {"mant": k.mant, "exp": k.exp}
         out["inv_m"] = {"mant": inv_m.mant, "exp": inv_m.exp}
+    return out
+
+
+def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
+    """The setup logic of one triangle record (a view of
+    :func:`triangle_layout`), all three edges at once: a dict of values for
+    :func:`setup_layout`."""
+    x, y, n = sort_vertices(m, cfg, rec)
+    out = triangle_fields(m, cfg, x, y, n, height)
+    edges = [edge_setup(m, cfg, (x[t], y[t], n[t]), (x[b], y[b], n[b]))
+             for t, b in EDGE_ENDS.tolist()]
+    out["tri"] = rec.tri
+    out["edges"] = [e for e, _ in edges]
+    out["subdivide"] = sum(needs_subdivision(cfg, c) for _, c in edges) != 0
     return out
 
 

@@ -30,7 +30,10 @@ def stream(width, height, long_span, seed, count):
 
 CONFIGS = {
     "default": (PipelineConfig(), True),
-    "direct": (PipelineConfig().replace(method={"form": "direct"}), True),
+    # a triangle every 2 cycles: the setup forms its three edges at once
+    # (the others share one edge datapath over three cycles)
+    "direct": (PipelineConfig().replace(method={"form": "direct"},
+                                        timing={"setup_interval": 2}), True),
     "narrow": (PipelineConfig().replace(
         formats={"normal_frac": 9, "guard_bits": 3, "diff_guard_bits": 2, "coef_bits": 12,
                  "offset_frac": 6, "rounding": "truncate"},

@@ -76,17 +76,16 @@ def test_bad_synth_arguments_are_refused(args, message, tmp_path, capsys):
 
 def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, capsys,
                                                                        monkeypatch):
-    """The narrow pipeline's combinational setup and row unit need more
-    multipliers than the LFE5U-85F has: refused in one line, naming each
-    block's share, before yosys maps anything, and without outputs."""
+    """The default pipeline's setup and row unit need more multipliers than
+    the LFE5U-85F has: refused in one line, naming each block's share,
+    before yosys maps anything, and without outputs."""
 
     def no_flow(*a, **k):
         raise AssertionError("the flow ran")
 
     monkeypatch.setattr(synth, "run_flow", no_flow)
-    (tmp_path / "narrow.toml").write_text(toml_of(CONFIGS["narrow"][0]))
-    assert main(["synth", "--config", str(tmp_path / "narrow.toml"), "--width", "64",
-                 "--height", "32", "--out", str(tmp_path / "o"), "-q"]) == 2
+    assert main(["synth", "--width", "64", "--height", "32", "--out", str(tmp_path / "o"),
+                 "-q"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     m = re.search(r"the pipeline maps to (\d+) MULT18X18D before resource sharing \(triangle "
@@ -97,5 +96,18 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
     # observed, not guaranteed (flattened, a block can lose logic to its
     # neighbour's constants): the queues between the blocks multiply nothing
     assert total == sum(parts) == synth.DEVICE_MULTIPLIERS + over
-    assert parts[2] == 3  # the span unit's three lanes, as the flow maps them (above)
+    assert parts[2] == 6  # the span unit's three lanes, two MULT18X18D each
     assert not (tmp_path / "o").exists()
+
+
+def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
+    """At ``setup_interval`` 3 one edge datapath forms the three edges in
+    turn; at 2 three copies form them at once. The edges are most of the
+    setup's multiplies (narrow, 256 x 256: 54 shared against 130), so the
+    shared setup needs fewer than half as many MULT18X18D."""
+    narrow = CONFIGS["narrow"][0]
+    assert narrow.timing.setup_interval == 3
+    shared = synth.multiplier_demand(narrow, 64, 32, "setup")
+    copies = synth.multiplier_demand(narrow.replace(timing={"setup_interval": 2}), 64, 32,
+                                     "setup")
+    assert 0 < 2 * shared < copies
