@@ -2,36 +2,27 @@
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Mux, Signal
+from amaranth.hdl import Module, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
-from arcshade.model.geometry import EDGE_ENDS
 
 from .normalise_unit import NormaliseUnit
-from .records import LANES, pixel_layout, span_start_layout
+from .records import pixel_layout, span_start_layout
 from .row_unit import RowUnit
-from .scaled import node
 from .shading_unit import ShadingUnit
 from .span_recurrence import SpanRecurrence
 from .timed_queue import TimedQueue
 from .triangle_setup import (
+    EDGE_CYCLES,
     assign,
-    edge_layout,
-    edge_setup,
-    needs_subdivision,
     setup_layout,
-    sort_vertices,
-    triangle_fields,
+    shared_triangle_setup,
     triangle_layout,
     triangle_setup,
 )
 
 __all__ = ["TriangleSetup", "Pipeline", "PixelUnits", "pixel_units"]
-
-
-#: cycles the shared edge datapath takes for a triangle: one per edge
-EDGE_CYCLES = 3
 
 
 class TriangleSetup(wiring.Component):
@@ -73,9 +64,12 @@ class TriangleSetup(wiring.Component):
 
     @property
     def shares_edges(self) -> bool:
-        """One edge datapath serves the three edges, one per cycle."""
+        """One edge datapath serves the three edges, one per cycle: the held
+        triangle stays for them (``setup_interval >= 3``), and the queue
+        behind them keeps a latency of at least one cycle
+        (``setup_cycles - 3 >= 1``)."""
         t = self.cfg.timing
-        return t.setup_interval >= EDGE_CYCLES and t.setup_cycles >= EDGE_CYCLES + 1
+        return t.setup_interval >= EDGE_CYCLES and t.setup_cycles > EDGE_CYCLES
 
     def elaborate(self, platform):
         cfg, t = self.cfg, self.cfg.timing
@@ -108,42 +102,13 @@ class TriangleSetup(wiring.Component):
                 m.d.sync += step.eq(step + 1)
 
         if self.shares_edges:
-            record = self.shared_edge_record(m, held, step, pending)
+            record = shared_triangle_setup(m, cfg, held, step, pending, self.height)
         else:
             record = triangle_setup(m, cfg, held, self.height)
         # the queue always has room for `held`: it was counted when accepted
         m.d.comb += [queue.i.valid.eq(write), *assign(queue.i.payload, record)]
         wiring.connect(m, queue.o, wiring.flipped(self.o))
         return m
-
-    def shared_edge_record(self, m: Module, held, step, pending) -> dict:
-        """The record of ``held`` with one edge datapath: in the cycle with
-        ``step == e`` it forms edge ``e``; the first two are kept in
-        registers (``held`` stays until the record is written, as
-        ``setup_interval >= 3``), the third is used as it is formed."""
-        cfg = self.cfg
-        x, y, n = sort_vertices(m, cfg, held)
-        record = triangle_fields(m, cfg, x, y, n, self.height)
-        record["tri"] = held.tri
-
-        def at(end, values):
-            # the vertex value at this cycle's edge's top (end 0) or bottom (1)
-            k = EDGE_ENDS[:, end].tolist()
-            return node(m, Mux(step == 0, values[k[0]], Mux(step == 1, values[k[1]], values[k[2]])))
-
-        top, bot = ((at(end, x), at(end, y), [at(end, [v[i] for v in n]) for i in range(LANES)])
-                    for end in (0, 1))
-        edge, chord = edge_setup(m, cfg, top, bot)
-        kept = [Signal(edge_layout(cfg), name=f"edge_{e}") for e in range(EDGE_CYCLES - 1)]
-        flagged = Signal()  # an earlier edge of `held` needs subdivision
-        for e, reg in enumerate(kept):
-            with m.If(pending & (step == e)):
-                m.d.sync += assign(reg, edge)
-        with m.If(pending):
-            m.d.sync += flagged.eq(needs_subdivision(cfg, chord) | ((step != 0) & flagged))
-        record["edges"] = [*kept, edge]
-        record["subdivide"] = flagged | needs_subdivision(cfg, chord)
-        return record
 
 
 class Pipeline(wiring.Component):

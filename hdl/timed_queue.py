@@ -18,10 +18,10 @@ class TimedQueue(wiring.Component):
     cycle it was written in.
 
     It stands for a stage of fixed latency and bounded capacity: the setup
-    unit (latency ``setup_cycles - 1`` behind its input register,
-    ``setup_queue`` triangles in flight) and
-    the row unit's span-start queue (latency ``row_latency - 1``,
-    ``row_fifo`` entries).
+    unit (latency ``setup_cycles - 3`` behind its input register and edge
+    cycles, or ``setup_cycles - 1`` when it forms the edges at once;
+    ``setup_queue`` triangles in flight) and the row unit's span-start
+    queue (latency ``row_latency - 1``, ``row_fifo`` entries).
 
     Parameters
     ----------
@@ -36,8 +36,8 @@ class TimedQueue(wiring.Component):
     i : ``In(stream.Signature(layout))``
     o : ``Out(stream.Signature(layout))``
     level : ``Out(range(depth + 1))`` -- entries held, less one read in this
-        cycle: a stage in front of the queue that writes a cycle after it
-        accepts counts its pending entry against ``depth - level``
+        cycle: a stage in front of the queue that writes some cycles after
+        it accepts counts its pending entry against ``depth - level``
     """
 
     def __init__(self, layout, depth: int, delay: int, free_on_read: bool):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from amaranth.hdl import Module, Mux, Value, signed, unsigned
+from amaranth.hdl import Array, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 from arcshade.model.geometry import EDGE_ENDS
@@ -13,7 +13,18 @@ from .fixed import fixed_shape
 from .records import LANES, TRI_BITS, coef_layout, diff_format, lanes_of, state_format
 from .scaled import EXP_BITS, SValue, node
 
-__all__ = ["triangle_layout", "setup_layout", "triangle_setup"]
+__all__ = [
+    "EDGE_CYCLES",
+    "triangle_layout",
+    "setup_layout",
+    "edge_layout",
+    "sort_vertices",
+    "edge_setup",
+    "needs_subdivision",
+    "triangle_fields",
+    "triangle_setup",
+    "shared_triangle_setup",
+]
 
 #: the rows of a triangle: signed row indices
 ROW_BITS = 14
@@ -217,9 +228,41 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     out = triangle_fields(m, cfg, x, y, n, height)
     edges = [edge_setup(m, cfg, (x[t], y[t], n[t]), (x[b], y[b], n[b]))
              for t, b in EDGE_ENDS.tolist()]
-    out["tri"] = rec.tri
-    out["edges"] = [e for e, _ in edges]
-    out["subdivide"] = sum(needs_subdivision(cfg, c) for _, c in edges) != 0
+    flags = [needs_subdivision(cfg, chord) for _, chord in edges]
+    out.update(tri=rec.tri, edges=[e for e, _ in edges], subdivide=sum(flags) != 0)
+    return out
+
+
+#: cycles the shared edge datapath takes for a triangle: one per edge
+EDGE_CYCLES = len(EDGE_ENDS)
+
+
+def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
+                          height: int) -> dict:
+    """:func:`triangle_setup` with one edge datapath for the three edges: in
+    a cycle with ``enable`` and ``step == e`` it forms edge ``e``, keeping
+    edges 0 and 1 in registers. In the cycle with ``step == 2`` the dict
+    holds the whole record, edge 2 as it is formed, provided ``rec`` held
+    still since ``step`` was 0."""
+    x, y, n = sort_vertices(m, cfg, rec)
+    out = triangle_fields(m, cfg, x, y, n, height)
+
+    def at(end, values):
+        # the vertex value at this cycle's edge's top (end 0) or bottom (1)
+        return node(m, Array(values[k] for k in EDGE_ENDS[:, end].tolist())[step])
+
+    top, bot = ((at(end, x), at(end, y), [at(end, [v[i] for v in n]) for i in range(LANES)])
+                for end in (0, 1))
+    edge, chord = edge_setup(m, cfg, top, bot)
+    flag = node(m, needs_subdivision(cfg, chord))
+    kept = [Signal(edge_layout(cfg), name=f"edge_{e}") for e in range(EDGE_CYCLES - 1)]
+    flagged = Signal()  # an earlier edge of this triangle needs subdivision
+    for e, reg in enumerate(kept):
+        with m.If(enable & (step == e)):
+            m.d.sync += assign(reg, edge)
+    with m.If(enable):
+        m.d.sync += flagged.eq(flag | ((step != 0) & flagged))
+    out.update(tri=rec.tri, edges=[*kept, edge], subdivide=flagged | flag)
     return out
 
 

@@ -56,18 +56,21 @@ def test_a_corrupted_expectation_is_caught():
     assert compare(want, got[:1])["count"] == 1
 
 
-def test_setup_flags_the_triangles_the_model_flags():
+@pytest.mark.parametrize("interval", [8, 2], ids=["one-edge-datapath", "three-copies"])
+def test_setup_flags_the_triangles_the_model_flags(interval):
     """The subdivision criterion (cos psi below the threshold) of the setup
-    logic equals the golden model's, triangle by triangle, including a
-    triangle exactly at the threshold."""
-    from amaranth.hdl import Signal
+    stage equals the golden model's, triangle by triangle, including a
+    triangle exactly at the threshold: with one edge datapath that flags
+    the edges in turn (the default interval, 8) and with three copies
+    (interval 2)."""
+    from arcshade.hdl.pipeline import TriangleSetup
     from arcshade.hdl.records import pack
-    from arcshade.hdl.triangle_setup import triangle_layout, triangle_setup
+    from arcshade.hdl.triangle_setup import triangle_layout
     from arcshade.sim.stimulus import triangle_records
 
-    from .rtl_util import comb, evaluate
+    from .rtl_util import run_clocked
 
-    cfg = PipelineConfig()
+    cfg = PipelineConfig().replace(timing={"setup_interval": interval})
     scene = stream(64, 28, False, seed=2, count=8)
     rng = np.random.default_rng(2)
     wide = random_cone_normals(rng, 8, 30.0)  # some beyond the 0.77 threshold
@@ -76,15 +79,25 @@ def test_setup_flags_the_triangles_the_model_flags():
     verts = scene.quantised_verts(4)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, 4)
     want = golden(frame, cfg).interp.subdivide
-    layout = triangle_layout(cfg)
-    rec = Signal(layout)
+    words = [pack(triangle_layout(cfg), r) for r in triangle_records(verts, scene.normals, cfg)]
+    dut = TriangleSetup(cfg, scene.height)
+    got = {}
 
-    def build(m):
-        return comb(m, triangle_setup(m, cfg, rec, scene.height)["subdivide"], 1)
+    async def tb(ctx):
+        sent = 0
+        ctx.set(dut.o.ready, 1)
+        while len(got) < len(words):
+            ctx.set(dut.i.valid, sent < len(words))
+            if sent < len(words):
+                ctx.set(dut.i.payload.as_value(), words[sent])
+            if ctx.get(dut.o.valid):
+                got[ctx.get(dut.o.payload.tri)] = ctx.get(dut.o.payload.subdivide)
+            if sent < len(words) and ctx.get(dut.i.ready):
+                sent += 1
+            await ctx.tick()
 
-    words = [pack(layout, r) for r in triangle_records(verts, scene.normals, cfg)]
-    got = evaluate(build, {"rec": rec}, [{"rec": w} for w in words])
-    assert got == want.astype(int).tolist()
+    run_clocked(dut, tb)
+    assert [got[t] for t in range(len(words))] == want.astype(int).tolist()
     assert 0 < want.sum() < want.size
 
 

@@ -1,10 +1,11 @@
 """``TimedQueue`` and the setup stage's hand-off, cycle by cycle, against a
 reference queue in Python under random ``valid`` and ``ready``.
 
-The setup stage holds an accepted triangle in an input register for a cycle
-and writes its setup record into the queue behind it; it must accept, and
-offer, in exactly the cycles of a queue written on acceptance with latency
-``setup_cycles`` (the schedule the cycle model replays)."""
+The setup stage holds an accepted triangle in an input register and writes
+its setup record into the queue behind it, one cycle later (three copies of
+the edge datapath) or three (one edge datapath, an edge per cycle); it must
+accept, and offer, in exactly the cycles of a queue written on acceptance
+with latency ``setup_cycles`` (the schedule the cycle model replays)."""
 
 from __future__ import annotations
 
@@ -77,17 +78,20 @@ def test_timed_queue_matches_the_reference(depth, delay, free_on_read):
     assert mismatches == []
 
 
-@pytest.mark.parametrize("interval", [1, 3])
+@pytest.mark.parametrize("interval", [1, 2, 3, 4])
 def test_the_setup_stage_hands_off_as_a_queue_written_on_acceptance(interval):
     """Random ``valid`` and ``ready``, a setup queue of 2: ``i.ready``,
     ``o.valid`` and the triangle index offered are those of a queue written
-    in the cycle of acceptance, ``setup_cycles`` long. With an interval of 1
-    a triangle may arrive while the one before it is still in the input
-    register, which then counts against the queue."""
+    in the cycle of acceptance, ``setup_cycles`` long. Intervals 1 and 2
+    form the record the cycle after acceptance, 3 and 4 over three cycles.
+    A triangle may arrive while the one before it is still in the input
+    register (interval 1, or 3 in the cycle its record is written), which
+    then counts against the queue."""
     cfg = CONFIGS["narrow"][0].replace(timing={"setup_queue": 2, "setup_interval": interval,
                                                "setup_cycles": 5})
     t = cfg.timing
     dut = TriangleSetup(cfg, height=64)
+    assert dut.shares_edges == (interval >= 3)
     ref = ReferenceQueue(t.setup_queue, t.setup_cycles, free_on_read=True)
     steps = pattern(7, 160, 0.7, 0.4)
     mismatches, taken, full = [], [], []
