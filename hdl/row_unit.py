@@ -9,7 +9,7 @@ from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 
 from .arc import ArcLogic
-from .records import LANES, diff_format, span_start_layout, state_format
+from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
 from .scaled import node
 from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
 
@@ -123,6 +123,37 @@ class RowUnit(wiring.Component):
         with m.Elif(take):
             m.d.sync += [r.eq(0), busy.eq(self.i.payload.rows != 0)]
 
+        # each ring's next (N, D) from its slot 0. Edges 1 and 2 (the short
+        # ones) are never served in the same row, so one recurrence datapath
+        # serves whichever the row uses; edge 0 (the long one) has its own
+        short_coef = Signal(coef_layout(cfg))
+        m.d.comb += short_coef.eq(Mux(short_is_1, tri.edges[1].coef, tri.edges[2].coef))
+
+        def short_of(values):
+            return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
+
+        datapaths = {
+            "long": ([ring_n[0][0], now_n[0][0], now_d[0][0]], tri.edges[0].coef),
+            "short": ([short_of([ring_n[e][0] for e in range(3)]),
+                       short_of([now_n[e][0] for e in range(3)]),
+                       short_of([now_d[e][0] for e in range(3)])], short_coef),
+        }
+        advanced = {}
+        for name, ((ring0, n0, d0), coef) in datapaths.items():
+            if ir >= 2:
+                # the loop's multiply gets a register of its own: slot 0 holds
+                # still for row_interval >= 2 cycles before it is used (rows
+                # that need it are never issued in a take's cycle), and so do
+                # the row and its short edge, which the cycle before an issue
+                # already shows
+                prods = al.product(ring0, coef)
+                held = [Signal(signed(len(v)), name=f"{name}_prod{i}")
+                        for i, v in enumerate(prods)]
+                m.d.sync += [h.eq(v) for h, v in zip(held, prods, strict=True)]
+                advanced[name] = al.combine(n0, d0, held, coef)
+            else:
+                advanced[name] = al.step(n0, d0, coef)
+
         # each ring: keep, or advance if its edge served this row
         for e in range(3):
             edge = tri.edges[e]
@@ -132,16 +163,7 @@ class RowUnit(wiring.Component):
                 served = issue & short_is_1
             else:
                 served = issue & ~short_is_1
-            if ir >= 2:
-                # the loop's multiply gets a register of its own: slot 0 holds
-                # still for row_interval >= 2 cycles before it is used (rows
-                # that need it are never issued in a take's cycle)
-                prods = al.product(ring_n[e][0], edge.coef)
-                held = [Signal(signed(len(v)), name=f"e{e}_prod{i}") for i, v in enumerate(prods)]
-                m.d.sync += [h.eq(v) for h, v in zip(held, prods, strict=True)]
-                new_n, new_d = al.combine(now_n[e][0], now_d[e][0], held, edge.coef)
-            else:
-                new_n, new_d = al.step(now_n[e][0], now_d[e][0], edge.coef)
+            new_n, new_d = advanced["long" if e == 0 else "short"]
             j = now_j[e]
             with m.If(served):
                 for k in range(p - 1):
