@@ -28,8 +28,16 @@ __all__ = ["BLOCKS", "DEVICE", "SynthError", "DoesNotFit", "synthesise", "block_
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
 #: the device's 18 x 18 multipliers (nextpnr's utilisation report: 156 MULT18X18D)
 DEVICE_MULTIPLIERS = 156
+#: the device's logic cells (nextpnr's utilisation report: 83 640 TRELLIS_COMB): a
+#: LUT4 takes one, a CCU2C (two bits of a carry chain) two
+DEVICE_LOGIC_CELLS = 83640
+#: yosys's LUT mappers: synth_ecp5's ABC9 (the default), or classic ABC
+MAPPERS = ("abc9", "abc")
 #: the pipeline, or one of its blocks on its own
 BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading")
+#: the blocks, as messages name them
+BLOCK_NAMES = {"pipeline": "pipeline", "setup": "triangle setup", "rows": "row unit",
+               "spans": "span unit", "pixels": "pixel units", "shading": "shading unit"}
 SPEEDS = (6, 7, 8)
 #: the clock constraint handed to nextpnr: above any reachable fmax, so that
 #: it optimises for speed and reports what it achieved
@@ -96,7 +104,10 @@ class FlowResult:
     critical_path: dict
     utilisation: dict
     seconds: dict
-    mapper: str  # "abc9", or "abc" where ABC9 failed
+    mapper: str  # "abc9", or "abc" where asked for or where ABC9 failed
+    #: the mapped design needs more logic cells than the device has: nextpnr
+    #: was not run, and fmax, path and utilisation are empty
+    over_capacity: bool = False
 
 
 #: seconds between "still running" lines while a tool works
@@ -180,22 +191,41 @@ def _yosys(verilog: Path, top: str, work: Path, abc9: bool, say=None) -> None:
     _run(_tool("yosys") + ["-p", script], work, work / f"{top}.yosys.log", "yosys", say)
 
 
-def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
+def logic_cells(cells: dict) -> int:
+    """The logic cells (TRELLIS_COMB) that mapped ``cells`` (as ``CELLS``
+    counts them) need at least: one per LUT4, two per CCU2C. nextpnr's
+    packing adds some (123 946 where this gives 117 376, on the narrow
+    pipeline), so it is a lower bound."""
+    return cells["lut4"] + 2 * cells["carry"]
+
+
+def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str = "abc9") -> None:
     """yosys and nextpnr on one Verilog file, in ``work``: leaves
-    ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there."""
+    ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there.
+    When the mapped design needs more logic cells than the device has
+    (:func:`logic_cells`), nextpnr, which would search for a placement for
+    hours and fail, is not run: the flow record says ``over_capacity``."""
     seconds = {}
     t = time.perf_counter()
-    say(f"yosys synth_ecp5 {top}")
-    mapper = "abc9"
-    try:
-        _yosys(verilog, top, work, abc9=True, say=say)
-    except SynthError:
-        # ABC9 fails on some large netlists without a message; the classic
-        # ABC mapping is the flow's fallback, and the record says so
-        say(f"yosys synth_ecp5 {top}: ABC9 failed, mapping with ABC")
-        mapper = "abc"
+    say(f"yosys synth_ecp5 {top}" + (" (classic ABC)" if mapper == "abc" else ""))
+    if mapper == "abc":
         _yosys(verilog, top, work, abc9=False, say=say)
+    else:
+        try:
+            _yosys(verilog, top, work, abc9=True, say=say)
+        except SynthError:
+            # ABC9 fails on some large netlists without a message; the classic
+            # ABC mapping is the flow's fallback, and the record says so
+            say(f"yosys synth_ecp5 {top}: ABC9 failed, mapping with ABC")
+            mapper = "abc"
+            _yosys(verilog, top, work, abc9=False, say=say)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
+    cells = _cells(json.loads((work / f"{top}.stat.json").read_text()))
+    if logic_cells(cells) > DEVICE_LOGIC_CELLS:
+        (work / f"{top}.flow.json").write_text(json.dumps(
+            {"seconds": seconds, "mapper": mapper, "over_capacity": True}))
+        (work / f"{top}.json").unlink()
+        return
     t = time.perf_counter()
     say(f"nextpnr-ecp5 {top} (speed grade {speed})")
     _run(_tool("nextpnr-ecp5") + [
@@ -211,6 +241,9 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say) -> None:
 def read_flow(work: Path, top: str) -> FlowResult:
     """The figures of a :func:`run_flow` in ``work``, from its JSON reports."""
     stat = json.loads((work / f"{top}.stat.json").read_text())
+    flow = json.loads((work / f"{top}.flow.json").read_text())
+    if flow.get("over_capacity"):
+        return FlowResult(_cells(stat), 0.0, {}, {}, flow["seconds"], flow["mapper"], True)
     report = json.loads((work / f"{top}.report.json").read_text())
     fmax = report.get("fmax") or {}
     if not fmax:
@@ -218,7 +251,6 @@ def read_flow(work: Path, top: str) -> FlowResult:
     achieved = min(v["achieved"] for v in fmax.values())
     util = {k: {"used": v.get("used"), "available": v.get("available")}
             for k, v in (report.get("utilization") or {}).items() if v.get("used")}
-    flow = json.loads((work / f"{top}.flow.json").read_text())
     return FlowResult(_cells(stat), float(achieved), _critical_path(report), util,
                       flow["seconds"], flow["mapper"])
 
@@ -231,15 +263,21 @@ def _verilog_of(component, name: str) -> str:
 
 
 def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pipeline",
-               speed: int = 6, fit_check: bool = True, progress=None) -> dict:
+               speed: int = 6, fit_check: bool = True, mapper: str = "abc9",
+               progress=None) -> dict:
     """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record.
 
     With ``fit_check``, first :func:`multiplier_demand`: a block whose count
-    exceeds the device's MULT18X18D raises :class:`DoesNotFit` before the flow."""
+    exceeds the device's MULT18X18D raises :class:`DoesNotFit` before the flow.
+    A block whose mapped logic exceeds the device's (:func:`logic_cells`)
+    raises it after yosys, without nextpnr, ``fit_check`` or not: that count
+    is a lower bound. ``mapper`` is yosys's LUT mapper (:data:`MAPPERS`)."""
     if speed not in SPEEDS:
         raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
     if block not in BLOCKS:
         raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
+    if mapper not in MAPPERS:
+        raise InputError(f"--mapper: {mapper!r} is not one of {', '.join(MAPPERS)}")
 
     def say(text):
         if progress is not None:
@@ -257,15 +295,20 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         say(f"generating Verilog for the {block} block")
         component = block_component(cfg, width, height, block)
         (d / "design.v").write_text(_verilog_of(component, "design"))
-        run_flow(d / "design.v", "design", speed, d, say)
+        run_flow(d / "design.v", "design", speed, d, say, mapper)
 
     demand = multiplier_demand(cfg, width, height, block, say)
     if fit_check and demand > DEVICE_MULTIPLIERS:
         raise DoesNotFit(_does_not_fit(cfg, width, height, block, demand, say))
     probe = read_flow(cached_dir("synth", config_key(
         None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir), "probe")
+    # the default mapper keeps the key it had before there was a choice
+    chosen = {} if mapper == "abc9" else {"mapper": mapper}
     design = read_flow(cached_dir("synth", config_key(
-        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION), design_dir), "design")
+        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION, **chosen),
+        design_dir), "design")
+    if design.over_capacity:
+        raise DoesNotFit(_over_capacity(block, design))
     probe, design = probe.__dict__, design.__dict__
     fmax, limit = design["fmax_mhz"], probe["fmax_mhz"]
     return {
@@ -284,6 +327,16 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         "tool_seconds": {"design": design["seconds"], "probe": probe["seconds"]},
         "config": cfg.to_dict(),
     }
+
+
+def _over_capacity(block: str, design: FlowResult) -> str:
+    c = design.cells
+    need = logic_cells(c)
+    return (f"the {BLOCK_NAMES[block]} maps to {c['lut4']} LUT4 and {c['carry']} CCU2C, "
+            f"at least {need} logic cells where the {DEVICE['part']} has {DEVICE_LOGIC_CELLS} "
+            f"({100 * need / DEVICE_LOGIC_CELLS:.0f} %), so it cannot be placed; nextpnr was "
+            f"not run (yosys took {design.seconds['yosys'] / 60:.0f} min with "
+            f"{design.mapper.upper()}; docs/synthesis.md#what-fits)")
 
 
 def summary_lines(rec: dict) -> list[str]:
@@ -309,12 +362,11 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
     if block == "pipeline":  # say which blocks take them: the queues have no multiplies
         parts = {b: multiplier_demand(cfg, width, height, b, say)
                  for b in ("setup", "rows", "pixels")}
-        names = {"setup": "triangle setup", "rows": "row unit", "pixels": "pixel units"}
-        where = " (" + ", ".join(f"{names[b]} {n}" for b, n in parts.items()) + ")"
-    return (f"the {block} maps to {demand} MULT18X18D before resource sharing{where}; the "
-            f"{DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it cannot be placed unless yosys's "
-            f"share pass merges {demand - DEVICE_MULTIPLIERS} of them (--no-fit-check runs the "
-            "flow anyway; docs/synthesis.md#what-fits)")
+        where = " (" + ", ".join(f"{BLOCK_NAMES[b]} {n}" for b, n in parts.items()) + ")"
+    return (f"the {BLOCK_NAMES[block]} maps to {demand} MULT18X18D before resource "
+            f"sharing{where}; the {DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it cannot be "
+            f"placed unless yosys's share pass merges {demand - DEVICE_MULTIPLIERS} of them "
+            "(--no-fit-check runs the flow anyway; docs/synthesis.md#what-fits)")
 
 
 #: the word-level pass of :func:`word_cells`: no technology mapping, so it

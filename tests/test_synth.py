@@ -111,3 +111,41 @@ def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
     copies = synth.multiplier_demand(narrow.replace(timing={"setup_interval": 2}), 64, 32,
                                      "setup")
     assert 0 < 2 * shared < copies
+
+
+def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_path, capsys,
+                                                                           monkeypatch):
+    """With the device's logic cells set below what the narrow span unit maps
+    to, ``synth`` refuses after yosys (classic ABC here: ``--mapper abc``) in
+    one line, naming the counts, without running nextpnr on the design and
+    without outputs; a second run gives the refusal from the cache."""
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(synth, "DEVICE_LOGIC_CELLS", 500)
+    real_run = synth._run
+
+    def run(cmd, cwd, log, what, say=None):
+        if what == "nextpnr-ecp5" and "design.json" in cmd:
+            raise AssertionError("nextpnr ran on the design")
+        return real_run(cmd, cwd, log, what, say)
+
+    monkeypatch.setattr(synth, "_run", run)
+    (tmp_path / "narrow.toml").write_text(toml_of(CONFIGS["narrow"][0]))
+    args = ["synth", "--config", str(tmp_path / "narrow.toml"), "--block", "spans",
+            "--mapper", "abc", "--out", str(tmp_path / "o"), "-q"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    m = re.search(r"the span unit maps to (\d+) LUT4 and (\d+) CCU2C, at least (\d+) logic "
+                  r"cells where the LFE5U-85F has 500 \((\d+) %\), so it cannot be placed; "
+                  r"nextpnr was not run \(yosys took \d+ min with ABC;", err)
+    assert m, err
+    lut4, carry, need, percent = map(int, m.groups())
+    assert need == lut4 + 2 * carry > 500 and percent == round(100 * need / 500)
+    assert not (tmp_path / "o").exists()
+
+    def no_flow(*a, **k):
+        raise AssertionError("the flow ran")
+
+    monkeypatch.setattr(synth, "run_flow", no_flow)
+    assert main(args) == 2
+    assert capsys.readouterr().err.strip() == err
