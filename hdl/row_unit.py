@@ -132,9 +132,10 @@ class RowUnit(wiring.Component):
         def short_of(values):
             return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
 
+        # (ring slot 0 only feeds the registered product: built when it exists)
         datapaths = {
-            "long": ([ring_n[0][0], now_n[0][0], now_d[0][0]], tri.edges[0].coef),
-            "short": ([short_of([ring_n[e][0] for e in range(3)]),
+            "long": ([lambda: ring_n[0][0], now_n[0][0], now_d[0][0]], tri.edges[0].coef),
+            "short": ([lambda: short_of([ring_n[e][0] for e in range(3)]),
                        short_of([now_n[e][0] for e in range(3)]),
                        short_of([now_d[e][0] for e in range(3)])], short_coef),
         }
@@ -146,7 +147,7 @@ class RowUnit(wiring.Component):
                 # that need it are never issued in a take's cycle), and so do
                 # the row and its short edge, which the cycle before an issue
                 # already shows
-                prods = al.product(ring0, coef)
+                prods = al.product(ring0(), coef)
                 held = [Signal(signed(len(v)), name=f"{name}_prod{i}")
                         for i, v in enumerate(prods)]
                 m.d.sync += [h.eq(v) for h, v in zip(held, prods, strict=True)]

@@ -46,7 +46,8 @@ TARGET_MHZ = 250
 CELLS = {"lut4": ("LUT4",), "carry": ("CCU2C",), "ff": ("TRELLIS_FF",),
          "mult18x18d": ("MULT18X18D",), "alu54b": ("ALU54B",), "bram": ("DP16KD",),
          "lutram": ("TRELLIS_DPR16X4",)}
-#: bump when the flow changes, to invalidate cached results
+#: bump when the flow changes, to invalidate cached results (and when the
+#: device's limits or :func:`logic_cells` change: cached refusals rest on them)
 FLOW_VERSION = 3
 
 
@@ -56,7 +57,8 @@ class SynthError(RuntimeError):
 
 class DoesNotFit(InputError):
     """The design needs more of a resource than the device has: refused
-    before the flow, which would run for an hour and then fail to place."""
+    before the flow (multipliers) or before nextpnr (logic), which would
+    run for hours and then fail to place."""
 
 
 def _tool(name: str) -> list[str]:
@@ -194,8 +196,8 @@ def _yosys(verilog: Path, top: str, work: Path, abc9: bool, say=None) -> None:
 def logic_cells(cells: dict) -> int:
     """The logic cells (TRELLIS_COMB) that mapped ``cells`` (as ``CELLS``
     counts them) need at least: one per LUT4, two per CCU2C. nextpnr's
-    packing adds some (123 946 where this gives 117 376, on the narrow
-    pipeline), so it is a lower bound."""
+    packing adds some (123 946 where this gives 117 376, on a narrow
+    pipeline mapped with classic ABC), so it is a lower bound."""
     return cells["lut4"] + 2 * cells["carry"]
 
 
@@ -243,6 +245,9 @@ def read_flow(work: Path, top: str) -> FlowResult:
     stat = json.loads((work / f"{top}.stat.json").read_text())
     flow = json.loads((work / f"{top}.flow.json").read_text())
     if flow.get("over_capacity"):
+        if logic_cells(_cells(stat)) <= DEVICE_LOGIC_CELLS:  # FLOW_VERSION was not bumped
+            raise SynthError(f"{work} holds a refusal the device's limits no longer give: "
+                             "remove it")
         return FlowResult(_cells(stat), 0.0, {}, {}, flow["seconds"], flow["mapper"], True)
     report = json.loads((work / f"{top}.report.json").read_text())
     fmax = report.get("fmax") or {}
@@ -289,7 +294,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
         (d / "probe.v").write_text(verilog.convert(MultiplierProbe(18), name="probe",
                                                    emit_src=False))
-        run_flow(d / "probe.v", "probe", speed, d, say)
+        run_flow(d / "probe.v", "probe", speed, d, say, mapper)
 
     def design_dir(d: Path):
         say(f"generating Verilog for the {block} block")
@@ -300,10 +305,14 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
     demand = multiplier_demand(cfg, width, height, block, say)
     if fit_check and demand > DEVICE_MULTIPLIERS:
         raise DoesNotFit(_does_not_fit(cfg, width, height, block, demand, say))
-    probe = read_flow(cached_dir("synth", config_key(
-        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION), probe_dir), "probe")
-    # the default mapper keeps the key it had before there was a choice
+    # the probe goes through the same mapper; the default keeps the keys it
+    # had before there was a choice
     chosen = {} if mapper == "abc9" else {"mapper": mapper}
+    probe = read_flow(cached_dir("synth", config_key(
+        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION, **chosen),
+        probe_dir), "probe")
+    if probe.over_capacity:
+        raise SynthError("the multiplier probe exceeds the device's logic")
     design = read_flow(cached_dir("synth", config_key(
         cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION, **chosen),
         design_dir), "design")
@@ -335,8 +344,12 @@ def _over_capacity(block: str, design: FlowResult) -> str:
     return (f"the {BLOCK_NAMES[block]} maps to {c['lut4']} LUT4 and {c['carry']} CCU2C, "
             f"at least {need} logic cells where the {DEVICE['part']} has {DEVICE_LOGIC_CELLS} "
             f"({100 * need / DEVICE_LOGIC_CELLS:.0f} %), so it cannot be placed; nextpnr was "
-            f"not run (yosys took {design.seconds['yosys'] / 60:.0f} min with "
+            f"not run (yosys took {_duration(design.seconds['yosys'])} with "
             f"{design.mapper.upper()}; docs/synthesis.md#what-fits)")
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
 
 
 def summary_lines(rec: dict) -> list[str]:
@@ -366,7 +379,7 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
     return (f"the {BLOCK_NAMES[block]} maps to {demand} MULT18X18D before resource "
             f"sharing{where}; the {DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it cannot be "
             f"placed unless yosys's share pass merges {demand - DEVICE_MULTIPLIERS} of them "
-            "(--no-fit-check runs the flow anyway; docs/synthesis.md#what-fits)")
+            "(--no-fit-check maps it anyway; docs/synthesis.md#what-fits)")
 
 
 #: the word-level pass of :func:`word_cells`: no technology mapping, so it

@@ -137,9 +137,9 @@ def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_pa
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     m = re.search(r"the span unit maps to (\d+) LUT4 and (\d+) CCU2C, at least (\d+) logic "
                   r"cells where the LFE5U-85F has 500 \((\d+) %\), so it cannot be placed; "
-                  r"nextpnr was not run \(yosys took \d+ min with ABC;", err)
+                  r"nextpnr was not run \(yosys took \d+ (s|min) with ABC;", err)
     assert m, err
-    lut4, carry, need, percent = map(int, m.groups())
+    lut4, carry, need, percent = map(int, m.groups()[:4])
     assert need == lut4 + 2 * carry > 500 and percent == round(100 * need / 500)
     assert not (tmp_path / "o").exists()
 
