@@ -129,25 +129,23 @@ class RowUnit(wiring.Component):
         short_coef = Signal(coef_layout(cfg))
         m.d.comb += short_coef.eq(Mux(short_is_1, tri.edges[1].coef, tri.edges[2].coef))
 
-        def short_of(values):
+        def of(name, values):
+            # per-edge lane vectors: the long edge's, or the row's short edge's
+            if name == "long":
+                return values[0]
             return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
 
-        # (ring slot 0 only feeds the registered product: built when it exists)
-        datapaths = {
-            "long": ([lambda: ring_n[0][0], now_n[0][0], now_d[0][0]], tri.edges[0].coef),
-            "short": ([lambda: short_of([ring_n[e][0] for e in range(3)]),
-                       short_of([now_n[e][0] for e in range(3)]),
-                       short_of([now_d[e][0] for e in range(3)])], short_coef),
-        }
         advanced = {}
-        for name, ((ring0, n0, d0), coef) in datapaths.items():
+        for name, coef in {"long": tri.edges[0].coef, "short": short_coef}.items():
+            n0 = of(name, [now_n[e][0] for e in range(3)])
+            d0 = of(name, [now_d[e][0] for e in range(3)])
             if ir >= 2:
                 # the loop's multiply gets a register of its own: slot 0 holds
                 # still for row_interval >= 2 cycles before it is used (rows
                 # that need it are never issued in a take's cycle), and so do
                 # the row and its short edge, which the cycle before an issue
                 # already shows
-                prods = al.product(ring0(), coef)
+                prods = al.product(of(name, [ring_n[e][0] for e in range(3)]), coef)
                 held = [Signal(signed(len(v)), name=f"{name}_prod{i}")
                         for i, v in enumerate(prods)]
                 m.d.sync += [h.eq(v) for h, v in zip(held, prods, strict=True)]

@@ -21,6 +21,19 @@ pytestmark = pytest.mark.skipif(
 
 
 
+def _no_flow(*a, **k):
+    raise AssertionError("the flow ran")
+
+
+def one_line_refusal(capsys, pattern: str):
+    """The refusal on stderr (one line, no traceback) and its match of ``pattern``."""
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    m = re.search(pattern, err)
+    assert m, err
+    return err, m
+
+
 @pytest.fixture(scope="module")
 def narrow_spans(tmp_path_factory):
     d = tmp_path_factory.mktemp("synth")
@@ -79,19 +92,13 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
     """The default pipeline's setup and row unit need more multipliers than
     the LFE5U-85F has: refused in one line, naming each block's share,
     before yosys maps anything, and without outputs."""
-
-    def no_flow(*a, **k):
-        raise AssertionError("the flow ran")
-
-    monkeypatch.setattr(synth, "run_flow", no_flow)
+    monkeypatch.setattr(synth, "run_flow", _no_flow)
     assert main(["synth", "--width", "64", "--height", "32", "--out", str(tmp_path / "o"),
                  "-q"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "Traceback" not in err
-    m = re.search(r"the pipeline maps to (\d+) MULT18X18D before resource sharing \(triangle "
-                  r"setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F has 156, "
-                  r"so it cannot be placed unless yosys's share pass merges (\d+) of them", err)
-    assert m, err
+    _, m = one_line_refusal(
+        capsys, r"the pipeline maps to (\d+) MULT18X18D before resource sharing \(triangle "
+                r"setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F has 156, "
+                r"so it cannot be placed unless yosys's share pass merges (\d+) of them")
     total, *parts, over = map(int, m.groups())
     # observed, not guaranteed (flattened, a block can lose logic to its
     # neighbour's constants): the queues between the blocks multiply nothing
@@ -133,19 +140,14 @@ def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_pa
     args = ["synth", "--config", str(tmp_path / "narrow.toml"), "--block", "spans",
             "--mapper", "abc", "--out", str(tmp_path / "o"), "-q"]
     assert main(args) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "Traceback" not in err
-    m = re.search(r"the span unit maps to (\d+) LUT4 and (\d+) CCU2C, at least (\d+) logic "
-                  r"cells where the LFE5U-85F has 500 \((\d+) %\), so it cannot be placed; "
-                  r"nextpnr was not run \(yosys took \d+ (s|min) with ABC;", err)
-    assert m, err
+    err, m = one_line_refusal(
+        capsys, r"the span unit maps to (\d+) LUT4 and (\d+) CCU2C, at least (\d+) logic "
+                r"cells where the LFE5U-85F has 500 \((\d+) %\), so it cannot be placed; "
+                r"nextpnr was not run \(yosys took \d+ (s|min) with ABC;")
     lut4, carry, need, percent = map(int, m.groups()[:4])
     assert need == lut4 + 2 * carry > 500 and percent == round(100 * need / 500)
     assert not (tmp_path / "o").exists()
 
-    def no_flow(*a, **k):
-        raise AssertionError("the flow ran")
-
-    monkeypatch.setattr(synth, "run_flow", no_flow)
+    monkeypatch.setattr(synth, "run_flow", _no_flow)
     assert main(args) == 2
     assert capsys.readouterr().err.strip() == err
