@@ -9,20 +9,38 @@ three Amaranth values in the state format.
 
 from __future__ import annotations
 
-from amaranth.hdl import Const, Module, Mux, Value, signed
+from amaranth.hdl import Cat, Const, Module, Mux, Value, signed
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import shift_round, shift_round_coarse, shift_round_fine
 from .records import LANES, SHIFT_BITS, diff_format
 from .scaled import SValue, clamp, node
 
-__all__ = ["ArcLogic", "LANE_HEADROOM"]
+__all__ = ["ArcLogic", "LANE_HEADROOM", "dsp_chunks"]
 
 #: integer bits that lane words carry above their format: normals, tangents
 #: and differences are at most 2 in magnitude (a few LSB more after rounding),
 #: so words of the format's width plus these bits hold every value exactly
 #: and the intermediate products stay narrow
 LANE_HEADROOM = 2
+
+#: the bits of an unsigned chunk that a MULT18X18D's 18-bit signed operand holds
+DSP_CHUNK_BITS = 17
+
+
+def dsp_chunks(v) -> list:
+    """``v`` as ``(chunk, offset)`` pairs, ``v == sum(chunk << offset)``,
+    each chunk an 18-bit signed multiplier operand: unsigned 17-bit chunks
+    from the bottom, and the rest, of ``v``'s own signedness, on top."""
+    v = Value.cast(v)
+    signed_top = v.shape().signed
+    out, offset = [], 0
+    while len(v) - offset > DSP_CHUNK_BITS + signed_top:
+        out.append((v[offset : offset + DSP_CHUNK_BITS], offset))
+        offset += DSP_CHUNK_BITS
+    top = v[offset:]
+    out.append((top.as_signed() if signed_top else top, offset))
+    return out
 
 
 class ArcLogic:
@@ -172,6 +190,37 @@ class ArcLogic:
             return [Const(0) for _ in n]
         factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
         return [self.node(n[i] * factor) for i in range(len(n))]
+
+    def partial_products(self, n, coef):
+        """:meth:`product` in two pipeline stages: the first, per lane, its
+        partial products packed in one word. Each multiplies a chunk of the
+        lane by a chunk of the factor, both 18-bit signed operands (unsigned
+        chunks of 17 bits, the top chunk of its word's own signedness), so
+        each is one MULT18X18D and the adders joining them get a cycle of
+        their own (:meth:`sum_partials`)."""
+        return [Cat(*(v for v, _ in self._terms(n[i], coef))) for i in range(len(n))]
+
+    def sum_partials(self, words, n, coef):
+        """...and the second, the products from the packed words (``n``:
+        the lanes the words were formed from, for their shapes)."""
+        out = []
+        for i, word in enumerate(words):
+            at, total = 0, Const(0)
+            for v, offset in self._terms(n[i], coef):
+                shape = v.shape()
+                term = word[at : at + shape.width]
+                total = total + ((term.as_signed() if shape.signed else term) << offset)
+                at += shape.width
+            out.append(self.node(total))
+        return out
+
+    def _terms(self, lane, coef):
+        """``(partial product, offset)`` of one lane: their sum, each shifted
+        left by its offset, is the lane's :meth:`product`."""
+        if self.cfg.method.linear:  # a constant factor: no multiplier to split
+            return [(self.product([lane], coef)[0], 0)]
+        factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
+        return [(a * b, oa + ob) for a, oa in dsp_chunks(lane) for b, ob in dsp_chunks(factor)]
 
     def scale_products(self, prods, coef):
         """The products brought to the lanes' scale: ``N * mant`` rounded by

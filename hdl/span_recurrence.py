@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Signal, signed, unsigned
-from amaranth.lib import stream, wiring
+from amaranth.hdl import Module, Mux, Signal, signed, unsigned
+from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import ConfigError, Form, Interpolation, PipelineConfig
 from arcshade.model.fixed import Overflow
@@ -19,7 +19,20 @@ from .records import (
     state_format,
 )
 
-__all__ = ["SpanRecurrence"]
+__all__ = ["SpanRecurrence", "REGISTERED_CONTROL_FROM", "PARTIAL_PRODUCTS_FROM"]
+
+#: the lookahead from which the unit's control is registered a step ahead:
+#: whether a step is a span's last, and which steps load prologue values
+#: (from shift registers, :meth:`SpanRecurrence._shifted_prologue`). From 4
+#: on, the loop is split in stages and the control decoded from the step
+#: counter, with its fan-out, is the unit's longest path; below, the loop is,
+#: and the control keeps its plain form (and the netlist that every figure
+#: at lookahead 1 and 2 was measured on)
+REGISTERED_CONTROL_FROM = 4
+#: the lookahead from which the loop's multiply takes two stages, partial
+#: products and their sum (:meth:`ArcLogic.partial_products`): from 8 on
+#: the loop has registers to spare
+PARTIAL_PRODUCTS_FROM = 8
 
 
 class SpanRecurrence(wiring.Component):
@@ -89,8 +102,10 @@ class SpanRecurrence(wiring.Component):
         t = Signal(unsigned(PIXEL_BITS))
         last = Signal()
         take = Signal()
+        registered = p >= REGISTERED_CONTROL_FROM
+        if not registered:
+            m.d.comb += last.eq(busy & (t == cur.steps - 1))
         m.d.comb += [
-            last.eq(busy & (t == cur.steps - 1)),
             take.eq(advance & (~busy | last)),
             self.i.ready.eq(take),
         ]
@@ -110,16 +125,25 @@ class SpanRecurrence(wiring.Component):
             # shift into a coarse and a fine stage (its longest path), and the
             # subtract and add share the last cycle; the direct form (a
             # constant shift) gives the third register to the new difference.
-            # The rest are plain delays. The words are the same at every stage.
+            # From PARTIAL_PRODUCTS_FROM on, a register before the products
+            # holds the multipliers' partial products (the adders joining
+            # them get a cycle of their own), and the difference form's new
+            # difference gets one too. The rest are plain delays. The words
+            # are the same at every stage.
             factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
+            split = ["partial"] if p >= PARTIAL_PRODUCTS_FROM else []
             if cfg.method.form is Form.DIFFERENCE and p >= 4:
-                kinds = ["product", "coarse", "fine"] + ["delay"] * (p - 4)
+                kinds = ["product", "coarse", "fine"] + ["difference"] * bool(split)
             else:
-                kinds = ["product", "scaled", "difference"][: p - 1] + ["delay"] * max(0, p - 4)
+                kinds = ["product", "scaled", "difference"][: p - 1 - len(split)]
+            kinds = split + kinds
+            kinds += ["delay"] * (p - 1 - len(kinds))
             wide = len(n[0]) + len(factor) + 1  # a product, before its shift
+            partial_bits = len(al.partial_products(n, coef)[0]) if split else 0
             stages = []
             for s in range(p - 1):
-                width = wide if kinds[s] in ("product", "coarse") else len(d[0]) + 2
+                width = {"partial": partial_bits, "product": wide, "coarse": wide}.get(
+                    kinds[s], len(d[0]) + 2)
                 sn = Signal(lanes_of(st, lanes), name=f"loop_n_{s}")
                 sd = Signal(d.shape(), name=f"loop_d_{s}")
                 sv = [Signal(signed(width), name=f"loop_v_{s}_{k}") for k in range(lanes)]
@@ -128,10 +152,13 @@ class SpanRecurrence(wiring.Component):
             with m.If(advance):
                 sn, sd, sv, _ = stages[0]
                 m.d.sync += [sn.eq(n), sd.eq(d)]
-                m.d.sync += [sv[k].eq(v) for k, v in enumerate(al.product(n, coef))]
+                first = al.partial_products if split else al.product
+                m.d.sync += [sv[k].eq(v) for k, v in enumerate(first(n, coef))]
                 for s in range(1, p - 1):
                     (an, ad, av, ak), (bn, bd, bv, bk) = stages[s - 1], stages[s]
-                    if kinds[s] == "scaled":
+                    if kinds[s] == "product":
+                        new = al.sum_partials(av, an, coef)
+                    elif kinds[s] == "scaled":
                         new = al.scale_products(av, coef)
                     elif kinds[s] == "coarse":
                         coarse = al.coarse_products(av, coef)
@@ -173,17 +200,53 @@ class SpanRecurrence(wiring.Component):
             with m.If(take & self.i.valid):
                 m.d.sync += [cur.eq(self.i.payload), busy.eq(1), t.eq(0),
                              n.eq(self.i.payload.init[0])]
+                if registered:
+                    m.d.sync += last.eq(self.i.payload.steps == 1)
             with m.Elif(busy & ~last):
                 m.d.sync += t.eq(t + 1)
-                with m.Switch(t + 1):
-                    for j in range(1, 2 * p):
-                        with m.Case(j):
-                            m.d.sync += n.eq(cur.init[j])
-                            if j >= p:
-                                m.d.sync += d.eq(cur.phase[j - p])
-                    with m.Default():
-                        m.d.sync += [n[k].eq(nxt_n[k]) for k in range(lanes)]
-                        m.d.sync += [d[k].eq(nxt_d[k]) for k in range(lanes)]
+                if registered:
+                    m.d.sync += last.eq(t + 2 == cur.steps)
+                else:
+                    with m.Switch(t + 1):
+                        for j in range(1, 2 * p):
+                            with m.Case(j):
+                                m.d.sync += n.eq(cur.init[j])
+                                if j >= p:
+                                    m.d.sync += d.eq(cur.phase[j - p])
+                        with m.Default():
+                            m.d.sync += [n[k].eq(nxt_n[k]) for k in range(lanes)]
+                            m.d.sync += [d[k].eq(nxt_d[k]) for k in range(lanes)]
             with m.Elif(last):
                 m.d.sync += busy.eq(0)
+                if registered:
+                    m.d.sync += last.eq(0)
+            if registered:
+                self._shifted_prologue(m, take & self.i.valid, busy & ~last, t, n, d,
+                                       nxt_n, nxt_d)
         return m
+
+    def _shifted_prologue(self, m, load, step, t, n, d, nxt_n, nxt_d):
+        """Steps ``1 .. 2p-1`` take ``n`` (and from step ``p`` on, ``d``) from
+        shift registers filled when the span is accepted, under flags
+        registered a step ahead: each state bit sees a two-way choice on a
+        registered select, not a ``2p``-way one decoded from ``t``."""
+        p = self.cfg.method.lookahead
+        payload = self.i.payload
+        later_n = Signal(data.ArrayLayout(payload.init.shape().elem_shape, 2 * p - 1))
+        later_d = Signal(data.ArrayLayout(payload.phase.shape().elem_shape, p))
+        load_n = Signal()  # the next step's n is a prologue value
+        load_d = Signal()  # and so is its d
+        with m.If(load):
+            m.d.sync += [later_n[j].eq(payload.init[j + 1]) for j in range(2 * p - 1)]
+            m.d.sync += [later_d[j].eq(payload.phase[j]) for j in range(p)]
+            m.d.sync += [load_n.eq(1), load_d.eq(p == 1)]
+        with m.Elif(step):
+            # the flags of step t + 2, formed from t a step before they are used
+            m.d.sync += [load_n.eq(t + 2 < 2 * p), load_d.eq((t + 2 >= p) & (t + 2 < 2 * p))]
+            m.d.sync += [later_n[j].eq(later_n[j + 1]) for j in range(2 * p - 2)]
+            m.d.sync += [n[k].eq(Mux(load_n, later_n[0][k], v)) for k, v in enumerate(nxt_n)]
+            with m.If(load_d):
+                m.d.sync += [later_d[j].eq(later_d[j + 1]) for j in range(p - 1)]
+                m.d.sync += d.eq(later_d[0])
+            with m.Elif(~load_n):
+                m.d.sync += [d[k].eq(v) for k, v in enumerate(nxt_d)]

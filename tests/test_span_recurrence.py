@@ -14,9 +14,9 @@ from arcshade.sim.stimulus import expected_pixels, span_starts
 from .conftest import frame_of, random_triangles
 
 
-def small_frame(seed=3, count=6):
+def small_frame(seed=3, count=6, width=48, max_size=30):
     rng = np.random.default_rng(seed)
-    return frame_of(random_triangles(rng, count, 48, 32, min_size=3, max_size=30))
+    return frame_of(random_triangles(rng, count, width, 32, min_size=3, max_size=max_size))
 
 
 def check(cfg, frame, tmp_path, ready=1.0, seed=0):
@@ -44,12 +44,23 @@ CONFIGS = {
     "direct": PipelineConfig().replace(method={"form": "direct"}),
     "p1": PipelineConfig().replace(method={"lookahead": 1}),
     "p4": PipelineConfig().replace(method={"lookahead": 4}, timing={"pixel_latency": 1}),
+    # the prologue from shift registers, with spans shorter and longer than it
+    "p8": PipelineConfig().replace(method={"lookahead": 8}),
+    "p8-direct": PipelineConfig().replace(method={"lookahead": 8, "form": "direct"}),
+    # the loop's multiply in 2 x 2 partial products (30-bit lanes, 24-bit k)
+    "p8-wide": PipelineConfig().replace(method={"lookahead": 8},
+                                        formats={"normal_frac": 18, "guard_bits": 10,
+                                                 "coef_bits": 24}),
+    "p16-convergent": PipelineConfig().replace(method={"lookahead": 16},
+                                               formats={"rounding": "convergent"}),
 }
 
 
 @pytest.mark.parametrize("name", list(CONFIGS))
 def test_span_unit_is_bit_exact(name, tmp_path):
-    check(CONFIGS[name], small_frame(), tmp_path)
+    p = CONFIGS[name].method.lookahead
+    # spans longer than the prologue's 2p steps, so the loop runs
+    check(CONFIGS[name], small_frame(width=max(48, 6 * p), max_size=max(30, 5 * p)), tmp_path)
 
 
 def test_span_unit_timing(tmp_path):
@@ -66,6 +77,9 @@ def test_span_unit_timing(tmp_path):
     assert run.out_cycles == want
 
 
-def test_backpressure_loses_nothing(tmp_path):
-    """o.ready at random (40 % of cycles): the same pixels, in order."""
-    check(PipelineConfig(), small_frame(seed=5), tmp_path, ready=0.4, seed=11)
+@pytest.mark.parametrize("name", ["default", "p8"])
+def test_backpressure_loses_nothing(name, tmp_path):
+    """o.ready at random (40 % of cycles): the same pixels, in order (at
+    lookahead 8 with the control registered a step ahead)."""
+    check(CONFIGS[name], small_frame(seed=5, width=48, max_size=40), tmp_path,
+          ready=0.4, seed=11)
