@@ -12,7 +12,13 @@ from __future__ import annotations
 from amaranth.hdl import Cat, Const, Module, Mux, Value, signed
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
-from .fixed import shift_round, shift_round_coarse, shift_round_fine
+from .fixed import (
+    shift_round,
+    shift_round_coarse,
+    shift_round_fine,
+    shift_round_last,
+    shift_round_middle,
+)
 from .records import LANES, SHIFT_BITS, diff_format
 from .scaled import SValue, clamp, node
 
@@ -220,7 +226,10 @@ class ArcLogic:
         if self.cfg.method.linear:  # a constant factor: no multiplier to split
             return [(self.product([lane], coef)[0], 0)]
         factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
-        return [(a * b, oa + ob) for a, oa in dsp_chunks(lane) for b, ob in dsp_chunks(factor)]
+        # a one-bit chunk selects, rather than multiplies (a multiplier would
+        # take a signed chunk times it for a two-bit product, and map it)
+        return [(Mux(b, a, 0) if len(b) == 1 and not b.shape().signed else a * b, oa + ob)
+                for a, oa in dsp_chunks(lane) for b, ob in dsp_chunks(factor)]
 
     def scale_products(self, prods, coef):
         """The products brought to the lanes' scale: ``N * mant`` rounded by
@@ -239,6 +248,16 @@ class ArcLogic:
         """...and the second, the products at the lanes' scale."""
         return [self.node(shift_round_fine(t, sticky, coef["shift"], self.rnd))
                 for t, sticky in coarse]
+
+    def middle_products(self, coarse, coef):
+        """:meth:`fine_products` in two pipeline stages: the first, per lane
+        ``(word, low)``..."""
+        return [shift_round_middle(t, sticky, coef["shift"], self.rnd) for t, sticky in coarse]
+
+    def rounded_products(self, middle, coef):
+        """...and the second, the products at the lanes' scale."""
+        return [self.node(shift_round_last(t, low, coef["shift"], self.rnd))
+                for t, low in middle]
 
     def difference(self, d, scaled):
         """The new difference ``D' = D - k N`` (difference form; the direct

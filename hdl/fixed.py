@@ -74,21 +74,37 @@ def shift_round_coarse(v: Value, shift: Value):
 
 def shift_round_fine(t: Value, sticky: Value, shift: Value, rounding: Rounding) -> Value:
     """``shift_round(v, shift, rounding)`` from ``shift_round_coarse(v, shift)``."""
+    return shift_round_last(*shift_round_middle(t, sticky, shift, rounding), shift, rounding)
+
+
+def shift_round_middle(t: Value, sticky: Value, shift: Value, rounding: Rounding):
+    """:func:`shift_round_fine` in two pipeline stages: the first, the
+    coarse word shifted by the rest of ``shift - 1`` (an 8-way multiplexer)
+    and whether any bit below it was set; :func:`shift_round_last` rounds."""
     t1 = Value.cast(t)
     s = Value.cast(shift)
-    rounding = Rounding(rounding)
     sm1 = Mux(s == 0, 0, s - 1)[: len(s)]
     b = sm1[:3]
+    word = t1 >> b
+    if Rounding(rounding) is Rounding.CONVERGENT:
+        return word, sticky | ((word << b) != t1)
+    return word, Const(0)
+
+
+def shift_round_last(t: Value, low: Value, shift: Value, rounding: Rounding) -> Value:
+    """...and the second: the last halving, rounded (one adder). With
+    ``shift == 0`` nothing was shifted, and ``t`` is the word itself."""
+    t = Value.cast(t)
+    s = Value.cast(shift)
+    rounding = Rounding(rounding)
     if rounding is Rounding.TRUNCATE:
-        return Mux(s == 0, t1, (t1 >> b) >> 1)
-    t = t1 >> b
-    if rounding is Rounding.HALF_UP:
+        rounded = t >> 1
+    elif rounding is Rounding.HALF_UP:
         rounded = (t + 1) >> 1
     else:
-        low = sticky | ((t << b) != t1)
         q = t >> 1
         rounded = q + (t[0] & (low | q[0]))
-    return Mux(s == 0, t1, rounded)
+    return Mux(s == 0, t, rounded)
 
 
 def resize(v: Value, width: int) -> Value:

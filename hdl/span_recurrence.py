@@ -127,23 +127,27 @@ class SpanRecurrence(wiring.Component):
             # constant shift) gives the third register to the new difference.
             # From PARTIAL_PRODUCTS_FROM on, a register before the products
             # holds the multipliers' partial products (the adders joining
-            # them get a cycle of their own), and the difference form's new
-            # difference gets one too. The rest are plain delays. The words
-            # are the same at every stage.
+            # them get a cycle of their own); the difference form's fine
+            # shift becomes a middle shift and a rounding stage, and its new
+            # difference gets a register. The rest are plain delays. The
+            # words are the same at every stage.
             factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
-            split = ["partial"] if p >= PARTIAL_PRODUCTS_FROM else []
-            if cfg.method.form is Form.DIFFERENCE and p >= 4:
-                kinds = ["product", "coarse", "fine"] + ["difference"] * bool(split)
+            split = p >= PARTIAL_PRODUCTS_FROM
+            if cfg.method.form is Form.DIFFERENCE and split:
+                kinds = ["partial", "product", "coarse", "middle", "rounded", "difference"]
+            elif cfg.method.form is Form.DIFFERENCE and p >= 4:
+                kinds = ["product", "coarse", "fine"]
+            elif split:
+                kinds = ["partial", "product", "scaled", "difference"]
             else:
-                kinds = ["product", "scaled", "difference"][: p - 1 - len(split)]
-            kinds = split + kinds
+                kinds = ["product", "scaled", "difference"][: p - 1]
             kinds += ["delay"] * (p - 1 - len(kinds))
             wide = len(n[0]) + len(factor) + 1  # a product, before its shift
             partial_bits = len(al.partial_products(n, coef)[0]) if split else 0
             stages = []
             for s in range(p - 1):
-                width = {"partial": partial_bits, "product": wide, "coarse": wide}.get(
-                    kinds[s], len(d[0]) + 2)
+                width = {"partial": partial_bits, "product": wide, "coarse": wide,
+                         "middle": wide}.get(kinds[s], len(d[0]) + 2)
                 sn = Signal(lanes_of(st, lanes), name=f"loop_n_{s}")
                 sd = Signal(d.shape(), name=f"loop_d_{s}")
                 sv = [Signal(signed(width), name=f"loop_v_{s}_{k}") for k in range(lanes)]
@@ -166,6 +170,12 @@ class SpanRecurrence(wiring.Component):
                         m.d.sync += [bk[k].eq(sticky) for k, (_, sticky) in enumerate(coarse)]
                     elif kinds[s] == "fine":
                         new = al.fine_products(list(zip(av, ak, strict=True)), coef)
+                    elif kinds[s] == "middle":
+                        middle = al.middle_products(list(zip(av, ak, strict=True)), coef)
+                        new = [w for w, _ in middle]
+                        m.d.sync += [bk[k].eq(low) for k, (_, low) in enumerate(middle)]
+                    elif kinds[s] == "rounded":
+                        new = al.rounded_products(list(zip(av, ak, strict=True)), coef)
                     elif kinds[s] == "difference":
                         new = al.difference(ad, av)
                     else:
@@ -175,7 +185,7 @@ class SpanRecurrence(wiring.Component):
             held = [k for k in kinds if k != "delay"][-1]  # what the last register holds
             if held == "product":
                 nxt_n, nxt_d = al.combine(ln, ld, lv, coef)
-            elif held in ("scaled", "fine"):
+            elif held in ("scaled", "fine", "rounded"):
                 nxt_n, nxt_d = al.advance(ln, al.difference(ld, lv))
             else:
                 nxt_n, nxt_d = al.advance(ln, lv)
