@@ -226,10 +226,15 @@ class ArcLogic:
         if self.cfg.method.linear:  # a constant factor: no multiplier to split
             return [(self.product([lane], coef)[0], 0)]
         factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
-        # a one-bit chunk selects, rather than multiplies (a multiplier would
-        # take a signed chunk times it for a two-bit product, and map it)
-        return [(Mux(b, a, 0) if len(b) == 1 and not b.shape().signed else a * b, oa + ob)
-                for a, oa in dsp_chunks(lane) for b, ob in dsp_chunks(factor)]
+        terms = []
+        for b, ob in dsp_chunks(factor):
+            if len(b) == 1 and not b.shape().signed:
+                # a one-bit chunk (an 18-bit mantissa's top) selects the whole
+                # lane: one term, and no two-bit product for a multiplier
+                terms.append((Mux(b, lane, 0), ob))
+            else:
+                terms += [(a * b, oa + ob) for a, oa in dsp_chunks(lane)]
+        return terms
 
     def scale_products(self, prods, coef):
         """The products brought to the lanes' scale: ``N * mant`` rounded by

@@ -103,10 +103,13 @@ class SpanRecurrence(wiring.Component):
         last = Signal()
         take = Signal()
         registered = p >= REGISTERED_CONTROL_FROM
-        if not registered:
+        if registered:
+            free = Signal(init=1)  # ~busy | last, kept in a register of its own
+        else:
+            free = ~busy | last
             m.d.comb += last.eq(busy & (t == cur.steps - 1))
         m.d.comb += [
-            take.eq(advance & (~busy | last)),
+            take.eq(advance & free),
             self.i.ready.eq(take),
         ]
 
@@ -211,11 +214,12 @@ class SpanRecurrence(wiring.Component):
                 m.d.sync += [cur.eq(self.i.payload), busy.eq(1), t.eq(0),
                              n.eq(self.i.payload.init[0])]
                 if registered:
-                    m.d.sync += last.eq(self.i.payload.steps == 1)
+                    m.d.sync += [last.eq(self.i.payload.steps == 1),
+                                 free.eq(self.i.payload.steps == 1)]
             with m.Elif(busy & ~last):
                 m.d.sync += t.eq(t + 1)
                 if registered:
-                    m.d.sync += last.eq(t + 2 == cur.steps)
+                    m.d.sync += [last.eq(t + 2 == cur.steps), free.eq(t + 2 == cur.steps)]
                 else:
                     with m.Switch(t + 1):
                         for j in range(1, 2 * p):
@@ -229,17 +233,21 @@ class SpanRecurrence(wiring.Component):
             with m.Elif(last):
                 m.d.sync += busy.eq(0)
                 if registered:
-                    m.d.sync += last.eq(0)
+                    m.d.sync += [last.eq(0), free.eq(1)]
             if registered:
-                self._shifted_prologue(m, take & self.i.valid, busy & ~last, t, n, d,
-                                       nxt_n, nxt_d)
+                self._shifted_prologue(m, take & self.i.valid, t, n, d, nxt_n, nxt_d)
         return m
 
-    def _shifted_prologue(self, m, load, step, t, n, d, nxt_n, nxt_d):
+    def _shifted_prologue(self, m, load, t, n, d, nxt_n, nxt_d):
         """Steps ``1 .. 2p-1`` take ``n`` (and from step ``p`` on, ``d``) from
         shift registers filled when the span is accepted, under flags
         registered a step ahead: each state bit sees a two-way choice on a
-        registered select, not a ``2p``-way one decoded from ``t``."""
+        registered select, not a ``2p``-way one decoded from ``t``.
+
+        Between loads they move in every cycle the unit advances, not only
+        in its steps: after a span's last step and while idle, what they,
+        ``n`` and ``d`` hold is never used, and the next load sets them, so
+        their enables need not wait for the step logic."""
         p = self.cfg.method.lookahead
         payload = self.i.payload
         later_n = Signal(data.ArrayLayout(payload.init.shape().elem_shape, 2 * p - 1))
@@ -250,7 +258,7 @@ class SpanRecurrence(wiring.Component):
             m.d.sync += [later_n[j].eq(payload.init[j + 1]) for j in range(2 * p - 1)]
             m.d.sync += [later_d[j].eq(payload.phase[j]) for j in range(p)]
             m.d.sync += [load_n.eq(1), load_d.eq(p == 1)]
-        with m.Elif(step):
+        with m.Else():
             # the flags of step t + 2, formed from t a step before they are used
             m.d.sync += [load_n.eq(t + 2 < 2 * p), load_d.eq((t + 2 >= p) & (t + 2 < 2 * p))]
             m.d.sync += [later_n[j].eq(later_n[j + 1]) for j in range(2 * p - 2)]
