@@ -10,11 +10,13 @@ the RTL and the golden model cannot drift apart.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed, unsigned
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
-__all__ = ["fixed_shape", "shift_round", "shift_left", "resize", "fit", "FixedFormat", "Overflow",
-           "Rounding"]
+__all__ = ["fixed_shape", "shift_round", "ShiftAmount", "shift_left", "resize", "fit",
+           "FixedFormat", "Overflow", "Rounding"]
 
 
 def fixed_shape(fmt: FixedFormat) -> Shape:
@@ -57,7 +59,26 @@ def shift_round(v: Value, shift, rounding: Rounding) -> Value:
     return Mux(s == 0, v, rounded)
 
 
-def shift_round_coarse(v: Value, shift: Value):
+@dataclass(frozen=True)
+class ShiftAmount:
+    """A variable right shift ``s`` as the staged rounding shifts below use
+    it: ``s - 1`` (0 when ``s`` is 0) and whether ``s`` is 0. :meth:`of`
+    forms them from ``s`` in logic; a unit can instead hold them in
+    registers, formed a cycle before they are used, so that the shifts'
+    multiplexers start from a register."""
+
+    minus_one: Value
+    zero: Value
+
+    @classmethod
+    def of(cls, shift) -> ShiftAmount:
+        if isinstance(shift, ShiftAmount):
+            return shift
+        s = Value.cast(shift)
+        return cls(Mux(s == 0, 0, s - 1)[: len(s)], s == 0)
+
+
+def shift_round_coarse(v: Value, shift):
     """The first half of a variable :func:`shift_round`, for a pipeline
     stage: ``v`` shifted right by the multiple of 8 below ``shift - 1``, and
     whether it dropped a set bit; :func:`shift_round_fine` finishes it. Two
@@ -65,37 +86,32 @@ def shift_round_coarse(v: Value, shift: Value):
     for every rounding (floor shifts compose, and the sticky bit carries
     what convergent rounding needs)."""
     v = Value.cast(v)
-    s = Value.cast(shift)
-    sm1 = Mux(s == 0, 0, s - 1)[: len(s)]
-    a = Cat(Const(0, 3), sm1[3:])
+    a = Cat(Const(0, 3), ShiftAmount.of(shift).minus_one[3:])
     t = v >> a
     return t, (t << a) != v
 
 
-def shift_round_fine(t: Value, sticky: Value, shift: Value, rounding: Rounding) -> Value:
+def shift_round_fine(t: Value, sticky: Value, shift, rounding: Rounding) -> Value:
     """``shift_round(v, shift, rounding)`` from ``shift_round_coarse(v, shift)``."""
     return shift_round_last(*shift_round_middle(t, sticky, shift, rounding), shift, rounding)
 
 
-def shift_round_middle(t: Value, sticky: Value, shift: Value, rounding: Rounding):
+def shift_round_middle(t: Value, sticky: Value, shift, rounding: Rounding):
     """:func:`shift_round_fine` in two pipeline stages: the first, the
     coarse word shifted by the rest of ``shift - 1`` (an 8-way multiplexer)
     and whether any bit below it was set; :func:`shift_round_last` rounds."""
     t1 = Value.cast(t)
-    s = Value.cast(shift)
-    sm1 = Mux(s == 0, 0, s - 1)[: len(s)]
-    b = sm1[:3]
+    b = ShiftAmount.of(shift).minus_one[:3]
     word = t1 >> b
     if Rounding(rounding) is Rounding.CONVERGENT:
         return word, sticky | ((word << b) != t1)
     return word, Const(0)
 
 
-def shift_round_last(t: Value, low: Value, shift: Value, rounding: Rounding) -> Value:
+def shift_round_last(t: Value, low: Value, shift, rounding: Rounding) -> Value:
     """...and the second: the last halving, rounded (one adder). With
     ``shift == 0`` nothing was shifted, and ``t`` is the word itself."""
     t = Value.cast(t)
-    s = Value.cast(shift)
     rounding = Rounding(rounding)
     if rounding is Rounding.TRUNCATE:
         rounded = t >> 1
@@ -104,7 +120,7 @@ def shift_round_last(t: Value, low: Value, shift: Value, rounding: Rounding) -> 
     else:
         q = t >> 1
         rounded = q + (t[0] & (low | q[0]))
-    return Mux(s == 0, t, rounded)
+    return Mux(ShiftAmount.of(shift).zero, t, rounded)
 
 
 def resize(v: Value, width: int) -> Value:

@@ -9,9 +9,10 @@ from arcshade.model.config import ConfigError, Form, Interpolation, PipelineConf
 from arcshade.model.fixed import Overflow
 
 from .arc import ArcLogic
-from .fixed import fit, shift_round
+from .fixed import ShiftAmount, fit, shift_round
 from .records import (
     PIXEL_BITS,
+    SHIFT_BITS,
     lane_pixel_layout,
     lanes_of,
     span_lanes,
@@ -117,6 +118,16 @@ class SpanRecurrence(wiring.Component):
         n = Signal(lanes_of(st, lanes))
         d = Signal(start_layout["phase"].shape.elem_shape)
         coef = cur.coef
+        if registered and cfg.method.form is Form.DIFFERENCE:
+            # the shift's decoded amount, formed when the span is taken: the
+            # staged shifts' multiplexers then start from registers
+            amount = ShiftAmount(Signal(SHIFT_BITS, name="shift_minus_one"),
+                                 Signal(name="shift_zero"))
+            with m.If(take & self.i.valid):
+                m.d.sync += [amount.minus_one.eq(ShiftAmount.of(self.i.payload.coef.shift)
+                                                 .minus_one),
+                             amount.zero.eq(self.i.payload.coef.shift == 0)]
+            coef = {"mant": cur.coef.mant, "shift": amount}
         al = ArcLogic(m, cfg)
 
         if p == 1:
@@ -134,7 +145,7 @@ class SpanRecurrence(wiring.Component):
             # shift becomes a middle shift and a rounding stage, and its new
             # difference gets a register. The rest are plain delays. The
             # words are the same at every stage.
-            factor = coef.c2 if cfg.method.form is Form.DIRECT else coef.mant
+            factor = coef["c2"] if cfg.method.form is Form.DIRECT else coef["mant"]
             split = p >= PARTIAL_PRODUCTS_FROM
             if cfg.method.form is Form.DIFFERENCE and split:
                 kinds = ["partial", "product", "coarse", "middle", "rounded", "difference"]

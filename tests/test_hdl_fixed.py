@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
-from arcshade.hdl.fixed import fit, shift_round, shift_round_coarse, shift_round_fine
+from arcshade.hdl.fixed import (
+    ShiftAmount,
+    fit,
+    shift_round,
+    shift_round_coarse,
+    shift_round_fine,
+    shift_round_last,
+    shift_round_middle,
+)
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 from arcshade.model.fixed import shift_round as model_shift_round
 
@@ -41,17 +49,28 @@ def test_variable_shift_round_matches_model(rounding):
 
 
 @pytest.mark.parametrize("rounding", list(Rounding))
-def test_shift_round_in_two_stages_matches_model(rounding):
+@pytest.mark.parametrize("stages", [2, 3])
+def test_shift_round_in_stages_matches_model(rounding, stages):
     """The coarse and fine halves that the span unit's loop registers
-    between (lookahead >= 4), shifts up to 58 and exact ties included."""
+    between (lookahead >= 4), or from lookahead 8 the coarse, middle and
+    last thirds with the amount decoded apart (as the unit holds it in
+    registers), shifts up to 58 and exact ties included."""
     rng = np.random.default_rng(2)
     v = Signal(signed(60))
     s = Signal(unsigned(6))
 
     def build(m):
-        t, sticky = shift_round_coarse(v, s)
         out = Signal(signed(61))
-        m.d.comb += out.eq(shift_round_fine(t, sticky, s, rounding))
+        if stages == 2:
+            t, sticky = shift_round_coarse(v, s)
+            m.d.comb += out.eq(shift_round_fine(t, sticky, s, rounding))
+        else:
+            amount = ShiftAmount(Signal(6), Signal())
+            of = ShiftAmount.of(s)
+            m.d.comb += [amount.minus_one.eq(of.minus_one), amount.zero.eq(of.zero)]
+            t, sticky = shift_round_coarse(v, amount)
+            word, low = shift_round_middle(t, sticky, amount, rounding)
+            m.d.comb += out.eq(shift_round_last(word, low, amount, rounding))
         return out
 
     cases = cases_with_ties(rng, 1500, 60, 58)
