@@ -13,6 +13,7 @@ from amaranth.hdl import Cat, Const, Module, Mux, Value, signed
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import (
+    add_shift_round,
     shift_round,
     shift_round_coarse,
     shift_round_fine,
@@ -271,11 +272,16 @@ class ArcLogic:
             return [self.lane(scaled[i] - d[i]) for i in range(len(d))]
         return [self.dlane(d[i] - scaled[i]) for i in range(len(d))]
 
-    def advance(self, n, nd):
+    def advance(self, n, nd, one_adder: bool = False):
         """``(N', D')`` from ``N`` and the new difference (direct: ``D`` is
-        ``N(t-1)``)."""
+        ``N(t-1)``). With ``one_adder`` the difference form's rounding and
+        update are one adder where the rounding allows
+        (:func:`~arcshade.hdl.fixed.add_shift_round`): the same words."""
         if self.form is Form.DIRECT:
             return nd, list(n)
+        if one_adder:
+            return [self.lane(add_shift_round(n[i], self.node(nd[i]), self.g, self.rnd))
+                    for i in range(len(n))], nd
         return [self.lane(n[i] + self.sr(nd[i], self.g)) for i in range(len(n))], nd
 
     def combine(self, n, d, prods, coef):

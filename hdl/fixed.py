@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed, unsigned
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
-__all__ = ["fixed_shape", "shift_round", "ShiftAmount", "shift_left", "resize", "fit",
-           "FixedFormat", "Overflow", "Rounding"]
+__all__ = ["fixed_shape", "shift_round", "add_shift_round", "ShiftAmount", "shift_left",
+           "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
 
 
 def fixed_shape(fmt: FixedFormat) -> Shape:
@@ -76,6 +76,19 @@ class ShiftAmount:
             return shift
         s = Value.cast(shift)
         return cls(Mux(s == 0, 0, s - 1)[: len(s)], s == 0)
+
+
+def add_shift_round(a: Value, v: Value, shift: int, rounding: Rounding) -> Value:
+    """``a + shift_round(v, shift, rounding)`` for a constant ``shift``, in
+    one adder where the rounding allows: half-up rounding's ``+ 1`` rides
+    in the low bit of ``2a + 1``, since ``a + floor((u + 1) / 2) ==
+    floor((2a + 1 + u) / 2)`` for ``u = floor(v / 2**(shift - 1))``."""
+    a, v = Value.cast(a), Value.cast(v)
+    rounding = Rounding(rounding)
+    if shift == 0 or rounding is not Rounding.HALF_UP:
+        return a + shift_round(v, shift, rounding)
+    twice = Cat(Const(1, 1), a)  # 2a + 1
+    return ((twice.as_signed() if a.shape().signed else twice) + (v >> (shift - 1))) >> 1
 
 
 def shift_round_coarse(v: Value, shift):

@@ -201,8 +201,8 @@ class SpanRecurrence(wiring.Component):
                 nxt_n, nxt_d = al.combine(ln, ld, lv, coef)
             elif held in ("scaled", "fine", "rounded"):
                 nxt_n, nxt_d = al.advance(ln, al.difference(ld, lv))
-            else:
-                nxt_n, nxt_d = al.advance(ln, lv)
+            else:  # the new difference, registered: one adder left, where it can be
+                nxt_n, nxt_d = al.advance(ln, lv, one_adder=split)
 
         with m.If(advance):
             # emit step t into the output pipeline

@@ -7,6 +7,7 @@ import pytest
 from amaranth.hdl import Signal, signed, unsigned
 from arcshade.hdl.fixed import (
     ShiftAmount,
+    add_shift_round,
     fit,
     shift_round,
     shift_round_coarse,
@@ -93,6 +94,27 @@ def test_constant_shift_round_matches_model(rounding, shift):
     cases = [{"v": c["v"]} for c in cases_with_ties(rng, 400, 36, shift)]
     got = evaluate(build, {"v": v}, cases)
     want = [int(model_shift_round(np.int64(c["v"]), shift, rounding)) for c in cases]
+    assert got == want
+
+
+@pytest.mark.parametrize("rounding", list(Rounding))
+@pytest.mark.parametrize("shift", [0, 1, 8])
+def test_add_shift_round_is_the_sum_in_one_adder(rounding, shift):
+    """The span unit's last adder (lookahead >= 8): ``a + shift_round(v)``."""
+    rng = np.random.default_rng(10 + shift)
+    a = Signal(signed(26))
+    v = Signal(signed(36))
+
+    def build(m):
+        out = Signal(signed(37))
+        m.d.comb += out.eq(add_shift_round(a, v, shift, rounding))
+        return out
+
+    cases = [{"v": c["v"], "a": int(x)} for c, x in zip(
+        cases_with_ties(rng, 600, 36, shift), rng.integers(-(1 << 25), 1 << 25, size=600),
+        strict=True)]
+    got = evaluate(build, {"a": a, "v": v}, cases)
+    want = [c["a"] + int(model_shift_round(np.int64(c["v"]), shift, rounding)) for c in cases]
     assert got == want
 
 
