@@ -49,7 +49,11 @@ class SpanRecurrence(wiring.Component):
     its step ``t`` in cycle ``c + 1 + t``; the next span is accepted in the
     cycle of the last step, so spans follow without a bubble; a visible
     pixel leaves ``timing.pixel_latency`` cycles after its step. When
-    ``o.ready`` is low the whole unit holds.
+    ``o.ready`` is low the whole unit holds. From lookahead
+    ``REGISTERED_CONTROL_FROM`` on it holds on a register, from the cycle
+    after a pixel was refused, which then waits in a skid register in front
+    of ``o``: no enable of the unit then depends on ``o.ready`` in the same
+    cycle, and with ``o.ready`` high the timing is the same.
 
     Parameters
     ----------
@@ -87,15 +91,33 @@ class SpanRecurrence(wiring.Component):
         pix = lane_pixel_layout(cfg)
         lanes = span_lanes(cfg)
 
+        registered = p >= REGISTERED_CONTROL_FROM
+
         # -- output pipeline: `lat` stages; everything holds when it is full
         valid = [Signal(name=f"out_valid_{k}") for k in range(lat)]
         out = [Signal(pix, name=f"out_{k}") for k in range(lat)]
         advance = Signal()
-        m.d.comb += [
-            advance.eq(~valid[-1] | self.o.ready),
-            self.o.valid.eq(valid[-1]),
-            self.o.payload.eq(out[-1]),
-        ]
+        if registered:
+            # the pixel leaving the last stage while o.ready is low waits in
+            # the skid register, and the unit holds while it does
+            skid = Signal(pix)
+            skid_valid = Signal()
+            m.d.comb += [
+                advance.eq(~skid_valid),
+                self.o.valid.eq(skid_valid | valid[-1]),
+                self.o.payload.eq(Mux(skid_valid, skid, out[-1])),
+            ]
+            with m.If(skid_valid):
+                with m.If(self.o.ready):
+                    m.d.sync += skid_valid.eq(0)
+            with m.Else():
+                m.d.sync += [skid.eq(out[-1]), skid_valid.eq(valid[-1] & ~self.o.ready)]
+        else:
+            m.d.comb += [
+                advance.eq(~valid[-1] | self.o.ready),
+                self.o.valid.eq(valid[-1]),
+                self.o.payload.eq(out[-1]),
+            ]
 
         # -- the current span and its step
         cur = Signal(start_layout)
@@ -103,7 +125,6 @@ class SpanRecurrence(wiring.Component):
         t = Signal(unsigned(PIXEL_BITS))
         last = Signal()
         take = Signal()
-        registered = p >= REGISTERED_CONTROL_FROM
         if registered:
             free = Signal(init=1)  # ~busy | last, kept in a register of its own
         else:
