@@ -233,14 +233,20 @@ class SpanRecurrence(wiring.Component):
                 out[0].y.eq(cur.y),
                 out[0].x.eq(cur.x + t),
             ]
-            for k in range(lanes):
-                if cfg.method.interpolation is Interpolation.PHONG:  # normalised after
-                    m.d.sync += out[0].lanes[k].eq(n[k])
-                else:
-                    m.d.sync += out[0].lanes[k].eq(
-                        fit(shift_round(n[k], f.guard_bits, rnd), f.normal, Overflow.SATURATE))
+            phong = cfg.method.interpolation is Interpolation.PHONG  # normalised after
+            # with the control registered and room in the output pipeline,
+            # the state words are rounded to the normal format a stage after
+            # they are emitted, so the rounding adder does not follow the loop
+            late = registered and lat >= 2 and not phong
+            words = [Signal.like(n[k], name=f"out_word_{k}") for k in range(lanes)]
+            m.d.sync += [w.eq(n[k]) for k, w in enumerate(words)] if late else []
             for a in range(1, lat):
                 m.d.sync += [valid[a].eq(valid[a - 1]), out[a].eq(out[a - 1])]
+            for k in range(lanes):
+                stage, word = (1, words[k]) if late else (0, n[k])
+                if not phong:
+                    word = fit(shift_round(word, f.guard_bits, rnd), f.normal, Overflow.SATURATE)
+                m.d.sync += out[stage].lanes[k].eq(word)
 
             with m.If(take & self.i.valid):
                 m.d.sync += [cur.eq(self.i.payload), busy.eq(1), t.eq(0),
