@@ -221,9 +221,9 @@ class SpanRecurrence(wiring.Component):
             if held == "product":
                 nxt_n, nxt_d = al.combine(ln, ld, lv, coef)
             elif held in ("scaled", "fine", "rounded"):
-                nxt_n, nxt_d = al.advance(ln, al.difference(ld, lv))
-            else:  # the new difference, registered: one adder left, where it can be
-                nxt_n, nxt_d = al.advance(ln, lv, one_adder=split)
+                nxt_n, nxt_d = al.advance(ln, al.difference(ld, lv), one_adder=registered)
+            else:
+                nxt_n, nxt_d = al.advance(ln, lv, one_adder=registered)
 
         with m.If(advance):
             # emit step t into the output pipeline
