@@ -11,6 +11,7 @@ Results are cached by configuration, screen, block, speed grade and flow.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import time
@@ -130,11 +131,23 @@ def _run(cmd, cwd: Path, log: Path, what: str, say=None):
                 if say is not None:
                     say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)")
     if proc.returncode != 0:
-        tail = log.read_text(errors="replace").splitlines()[-15:]
+        lines = log.read_text(errors="replace").splitlines()
         kept = cache_root() / "synth" / f"failed-{log.name}"
         kept.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(log, kept)  # the work folder goes when the build fails
-        raise SynthError(f"{what} failed (log {kept}):\n" + "\n".join(tail))
+        raise SynthError(_failure(what, lines, kept))
+
+
+def _failure(what: str, lines: list[str], kept: Path) -> str:
+    """A tool's failure in one line where its log says what and where (the
+    last pass it entered, its last error), else with the log's last lines."""
+    passes = [m.group(1) for m in map(re.compile(r"Executing (\S+) pass").search, lines) if m]
+    errors = [m.group(1).strip() for m in map(re.compile(r"(?:ERROR:|wasm trap:)(.*)").search,
+                                              lines) if m]
+    if errors:
+        where = f" in its {passes[-1]} pass" if passes else ""
+        return f"{what} failed{where}: {errors[-1]} (log {kept})"
+    return f"{what} failed (log {kept}):\n" + "\n".join(lines[-15:])
 
 
 def _cells(stat: dict) -> dict:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import sys
 
 import pytest
 from arcshade.model.config import PipelineConfig
@@ -151,3 +152,19 @@ def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_pa
     monkeypatch.setattr(synth, "run_flow", _no_flow)
     assert main(args) == 2
     assert capsys.readouterr().err.strip() == err
+
+
+def test_a_tool_failure_is_one_line_naming_its_pass_and_error(tmp_path, monkeypatch):
+    """A tool that stops with an error: the message names the last pass it
+    entered and the error, and keeps the log."""
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
+    script = ("print('2.37. Executing OPT_MERGE pass (detect identical cells).'); "
+              "print('2.38. Executing TECHMAP pass (map to technology primitives).'); "
+              "print('wasm trap: call stack exhausted'); raise SystemExit(1)")
+    with pytest.raises(synth.SynthError) as e:
+        synth._run([sys.executable, "-c", script], tmp_path, tmp_path / "design.yosys.log",
+                   "yosys")
+    message = str(e.value)
+    assert "\n" not in message
+    assert message.startswith("yosys failed in its TECHMAP pass: call stack exhausted (log ")
+    assert (tmp_path / "cache" / "synth" / "failed-design.yosys.log").exists()
