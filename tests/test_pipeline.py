@@ -43,9 +43,33 @@ def test_pipeline_bit_and_cycle_exact(name, tmp_path):
         assert frame.steps.max() >= 1024
 
 
-def test_pipeline_under_backpressure(tmp_path):
+#: the span unit with its control registered, its loop in seven stages and
+#: a skid register at its output (docs/rtl.md)
+LOOKAHEAD_8 = PipelineConfig().replace(method={"lookahead": 8})
+
+
+def with_wide_triangles(scene: ScreenTriangles, seed: int, count: int) -> ScreenTriangles:
+    """``scene`` and ``count`` random triangles up to 60 pixels wide."""
+    rng = np.random.default_rng(seed)
+    centre = rng.uniform([20, 10], [44, 18], size=(count, 1, 2))
+    verts = centre + rng.uniform([-30, -10], [30, 10], size=(count, 3, 2))
+    return ScreenTriangles(scene.width, scene.height, np.concatenate([scene.verts, verts]),
+                           np.concatenate([scene.normals, random_cone_normals(rng, count, 20.0)]))
+
+
+def test_pipeline_at_lookahead_8_bit_and_cycle_exact(tmp_path):
+    scene = with_wide_triangles(stream(64, 28, False, seed=4, count=3), seed=4, count=3)
+    frame, _ = check(LOOKAHEAD_8, scene, tmp_path)
+    assert frame.steps.max() > 2 * 8  # spans past the prologue: the loop runs
+
+
+@pytest.mark.parametrize("cfg", [PipelineConfig(), LOOKAHEAD_8], ids=["default", "lookahead-8"])
+def test_pipeline_under_backpressure(cfg, tmp_path):
     """o.ready at random: the same pixels, in order (cycle counts differ)."""
-    check(PipelineConfig(), stream(64, 28, False, seed=9, count=4), tmp_path, ready=0.5)
+    scene = stream(64, 28, False, seed=9, count=4)
+    if cfg.method.lookahead > 2:
+        scene = with_wide_triangles(scene, seed=9, count=2)
+    check(cfg, scene, tmp_path, ready=0.5)
 
 
 def test_a_corrupted_expectation_is_caught():
