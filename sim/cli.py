@@ -99,8 +99,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="comma-separated scene files or example names (default "
                          "sphere,vase,icosahedron)")
     sw.add_argument("--grid", default="reduced",
-                    help="reduced (default; minutes), widths (for --synth), area (for --synth "
-                         "pixels --cells) or full (docs/sweep.md)")
+                    help="reduced (default; minutes), widths (for --synth), clock (lookahead, "
+                         "for --synth spans), area (for --synth pixels --cells) or full "
+                         "(docs/sweep.md)")
     sw.add_argument("--config", metavar="FILE.toml", type=Path,
                     help="the base configuration (default: the built-in one)")
     sw.add_argument("--synth", choices=["spans", "pixels"], default=None,

@@ -39,6 +39,8 @@ KNOBS = {
     "setup": ("method", "setup"),
     "form": ("method", "form"),
     "subdivide_below": ("method", "subdivide_below"),
+    # phases of the loop: clock rate against area (and a little error)
+    "lookahead": ("method", "lookahead"),
     # the baselines (docs/baselines.md), each stepped per scanline
     "interpolation": ("method", "interpolation"),
 }
@@ -60,6 +62,10 @@ GRIDS = {
         "guard_bits": [2],
         "coef_bits": [14, 24],
         "interpolation": ["phong", "gouraud"],
+    },
+    # for --synth spans: what a faster clock costs (the loop's phases)
+    "clock": {
+        "lookahead": [1, 4, 8],
     },
     # for --synth pixels --cells: knobs whose price is partly in the setup and
     # row unit (mode, setup formula, the baselines), beside two widths

@@ -189,3 +189,15 @@ def test_a_baseline_ranks_only_with_its_extra_units_counted():
         assert bool(flags[1]) is ranked
         cheapest = "interpolation=phong" if ranked else "base"
         assert f"**Cheapest within 0.5 LSB**: {cheapest}" in sweep.report_markdown(rows)
+
+
+def test_the_clock_grid_varies_the_loop_phases_around_the_base():
+    """``--grid clock``: the base (lookahead 2) and lookahead 1, 4 and 8, each
+    a valid configuration with only the lookahead changed."""
+    pts = sweep.points(["sphere"], "clock", PipelineConfig())
+    assert [p.label for p in pts] == ["base", "lookahead=1", "lookahead=4", "lookahead=8"]
+    base = pts[0].config()
+    for p in pts[1:]:
+        cfg = p.config()
+        assert cfg.method.lookahead == p.value
+        assert cfg.replace(method={"lookahead": base.method.lookahead}) == base
