@@ -89,7 +89,7 @@ GRIDS = {
 }
 
 #: bump when a point's measurement changes, to invalidate cached rows
-ROW_VERSION = 4
+ROW_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -222,6 +222,7 @@ def _measure(point: Point) -> dict:
         "normal_frac": f.normal_frac, "guard_bits": f.guard_bits, "coef_bits": f.coef_bits,
         "mode": m.mode.value, "setup": m.setup.value, "form": m.form.value,
         "subdivide_below": "none" if m.subdivide_depth == 0 else m.subdivide_below,
+        "lookahead": m.lookahead,
         "interpolation": m.interpolation.value,
         "lanes": res.cfg.effects.lane_count,
         "error_max_deg": deg("total", "max_deg"),

@@ -191,7 +191,7 @@ def test_a_baseline_ranks_only_with_its_extra_units_counted():
         assert f"**Cheapest within 0.5 LSB**: {cheapest}" in sweep.report_markdown(rows)
 
 
-def test_the_clock_grid_varies_the_loop_phases_around_the_base():
+def test_the_clock_grid_varies_the_loop_phases_around_the_base(tmp_path, monkeypatch):
     """``--grid clock``: the base (lookahead 2) and lookahead 1, 4 and 8, each
     a valid configuration with only the lookahead changed."""
     pts = sweep.points(["sphere"], "clock", PipelineConfig())
@@ -201,3 +201,8 @@ def test_the_clock_grid_varies_the_loop_phases_around_the_base():
         cfg = p.config()
         assert cfg.method.lookahead == p.value
         assert cfg.replace(method={"lookahead": base.method.lookahead}) == base
+    # each row says its lookahead, and the report sets the points in its order
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path))
+    rows = [sweep.evaluate(p) for p in (pts[0], pts[3])]
+    assert [r["lookahead"] for r in rows] == [2, 8]
+    assert "- **lookahead**: base: " in sweep.report_markdown(rows)
