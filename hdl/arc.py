@@ -204,17 +204,22 @@ class ArcLogic:
         lane by a chunk of the factor, both 18-bit signed operands (unsigned
         chunks of 17 bits, the top chunk of its word's own signedness), so
         each is one MULT18X18D and the adders joining them get a cycle of
-        their own (:meth:`sum_partials`)."""
-        return [Cat(*(v for v, _ in self._terms(n[i], coef))) for i in range(len(n))]
+        their own (:meth:`sum_partials`). Returns ``(words, layout)``: the
+        packed words, and per lane the ``(shape, offset)`` of its terms."""
+        words, layout = [], []
+        for i in range(len(n)):
+            terms = self._terms(n[i], coef)
+            words.append(Cat(*(v for v, _ in terms)))
+            layout.append([(Value.cast(v).shape(), offset) for v, offset in terms])
+        return words, layout
 
-    def sum_partials(self, words, n, coef):
-        """...and the second, the products from the packed words (``n``:
-        the lanes the words were formed from, for their shapes)."""
+    def sum_partials(self, words, layout):
+        """...and the second, the products from the packed words (``layout``
+        as :meth:`partial_products` gave it)."""
         out = []
-        for i, word in enumerate(words):
+        for word, terms in zip(words, layout, strict=True):
             at, total = 0, Const(0)
-            for v, offset in self._terms(n[i], coef):
-                shape = v.shape()
+            for shape, offset in terms:
                 term = word[at : at + shape.width]
                 total = total + ((term.as_signed() if shape.signed else term) << offset)
                 at += shape.width

@@ -59,7 +59,7 @@ def shift_round(v: Value, shift, rounding: Rounding) -> Value:
     return Mux(s == 0, v, rounded)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ShiftAmount:
     """A variable right shift ``s`` as the staged rounding shifts below use
     it: ``s - 1`` (0 when ``s`` is 0) and whether ``s`` is 0. :meth:`of`
@@ -112,7 +112,8 @@ def shift_round_fine(t: Value, sticky: Value, shift, rounding: Rounding) -> Valu
 def shift_round_middle(t: Value, sticky: Value, shift, rounding: Rounding):
     """:func:`shift_round_fine` in two pipeline stages: the first, the
     coarse word shifted by the rest of ``shift - 1`` (an 8-way multiplexer)
-    and whether any bit below it was set; :func:`shift_round_last` rounds."""
+    and, for convergent rounding, whether any bit below it was set (0 for
+    the others, which do not need it); :func:`shift_round_last` rounds."""
     t1 = Value.cast(t)
     b = ShiftAmount.of(shift).minus_one[:3]
     word = t1 >> b

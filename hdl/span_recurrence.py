@@ -24,11 +24,13 @@ __all__ = ["SpanRecurrence", "REGISTERED_CONTROL_FROM", "PARTIAL_PRODUCTS_FROM"]
 
 #: the lookahead from which the unit's control is registered a step ahead:
 #: whether a step is a span's last, and which steps load prologue values
-#: (from shift registers, :meth:`SpanRecurrence._shifted_prologue`). From 4
-#: on, the loop is split in stages and the control decoded from the step
-#: counter, with its fan-out, is the unit's longest path; below, the loop is,
-#: and the control keeps its plain form (and the netlist that every figure
-#: at lookahead 1 and 2 was measured on)
+#: (from shift registers, :meth:`SpanRecurrence._shifted_prologue`), the
+#: shift's decoded amount, and the hold on backpressure (a skid register).
+#: From 4 on, the loop is split into stages short enough that the control's
+#: decoding and fan-out come next (at 8 the step counter's 2p-way prologue
+#: load was the unit's longest path); below, the loop is far longer, and
+#: the control keeps its plain form (and the netlist that every figure at
+#: lookahead 1 and 2 was measured on)
 REGISTERED_CONTROL_FROM = 4
 #: the lookahead from which the loop's multiply takes two stages, partial
 #: products and their sum (:meth:`ArcLogic.partial_products`): from 8 on
@@ -144,10 +146,9 @@ class SpanRecurrence(wiring.Component):
             # staged shifts' multiplexers then start from registers
             amount = ShiftAmount(Signal(SHIFT_BITS, name="shift_minus_one"),
                                  Signal(name="shift_zero"))
+            taken = ShiftAmount.of(self.i.payload.coef.shift)
             with m.If(take & self.i.valid):
-                m.d.sync += [amount.minus_one.eq(ShiftAmount.of(self.i.payload.coef.shift)
-                                                 .minus_one),
-                             amount.zero.eq(self.i.payload.coef.shift == 0)]
+                m.d.sync += [amount.minus_one.eq(taken.minus_one), amount.zero.eq(taken.zero)]
             coef = {"mant": cur.coef.mant, "shift": amount}
         al = ArcLogic(m, cfg)
 
@@ -178,7 +179,9 @@ class SpanRecurrence(wiring.Component):
                 kinds = ["product", "scaled", "difference"][: p - 1]
             kinds += ["delay"] * (p - 1 - len(kinds))
             wide = len(n[0]) + len(factor) + 1  # a product, before its shift
-            partial_bits = len(al.partial_products(n, coef)[0]) if split else 0
+            if split:
+                partials, partial_layout = al.partial_products(n, coef)
+            partial_bits = len(partials[0]) if split else 0
             stages = []
             for s in range(p - 1):
                 width = {"partial": partial_bits, "product": wide, "coarse": wide,
@@ -191,12 +194,12 @@ class SpanRecurrence(wiring.Component):
             with m.If(advance):
                 sn, sd, sv, _ = stages[0]
                 m.d.sync += [sn.eq(n), sd.eq(d)]
-                first = al.partial_products if split else al.product
-                m.d.sync += [sv[k].eq(v) for k, v in enumerate(first(n, coef))]
+                first = partials if split else al.product(n, coef)
+                m.d.sync += [sv[k].eq(v) for k, v in enumerate(first)]
                 for s in range(1, p - 1):
                     (an, ad, av, ak), (bn, bd, bv, bk) = stages[s - 1], stages[s]
                     if kinds[s] == "product":
-                        new = al.sum_partials(av, an, coef)
+                        new = al.sum_partials(av, partial_layout)
                     elif kinds[s] == "scaled":
                         new = al.scale_products(av, coef)
                     elif kinds[s] == "coarse":
@@ -242,6 +245,8 @@ class SpanRecurrence(wiring.Component):
             m.d.sync += [w.eq(n[k]) for k, w in enumerate(words)] if late else []
             for a in range(1, lat):
                 m.d.sync += [valid[a].eq(valid[a - 1]), out[a].eq(out[a - 1])]
+            # (with `late`, out[1].lanes is assigned after out[1].eq(out[0])
+            # above, which it overrides; out[0].lanes is then unused)
             for k in range(lanes):
                 stage, word = (1, words[k]) if late else (0, n[k])
                 if not phong:
@@ -284,8 +289,9 @@ class SpanRecurrence(wiring.Component):
 
         Between loads they move in every cycle the unit advances, not only
         in its steps: after a span's last step and while idle, what they,
-        ``n`` and ``d`` hold is never used, and the next load sets them, so
-        their enables need not wait for the step logic."""
+        ``n`` and ``d`` hold is never used (the next load sets ``n`` and the
+        shift registers, and ``d`` is set at step ``p``, before a step reads
+        it), so their enables need not wait for the step logic."""
         p = self.cfg.method.lookahead
         payload = self.i.payload
         later_n = Signal(data.ArrayLayout(payload.init.shape().elem_shape, 2 * p - 1))
@@ -295,7 +301,7 @@ class SpanRecurrence(wiring.Component):
         with m.If(load):
             m.d.sync += [later_n[j].eq(payload.init[j + 1]) for j in range(2 * p - 1)]
             m.d.sync += [later_d[j].eq(payload.phase[j]) for j in range(p)]
-            m.d.sync += [load_n.eq(1), load_d.eq(p == 1)]
+            m.d.sync += [load_n.eq(1), load_d.eq(0)]  # step 1 < p takes no phase state
         with m.Else():
             # the flags of step t + 2, formed from t a step before they are used
             m.d.sync += [load_n.eq(t + 2 < 2 * p), load_d.eq((t + 2 >= p) & (t + 2 < 2 * p))]

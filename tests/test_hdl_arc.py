@@ -79,3 +79,43 @@ def test_arc_start_and_prologue_match_model(name):
 
 def test_corrected_formula_is_exercised():
     assert CFGS["corrected-direct-p4"].method.setup is SetupFormula.CORRECTED
+
+
+@pytest.mark.parametrize("lane_shape, factor_shape, form", [
+    (signed(25), unsigned(18), "difference"),  # the default: 17 + 8 bits by 17 + 1
+    (signed(30), unsigned(24), "difference"),  # wide: 2 x 2 chunks
+    (signed(36), unsigned(27), "difference"),  # three lane chunks; 64 bits, as int64 holds
+    (signed(18), unsigned(17), "difference"),  # one chunk each: one multiplier
+    (signed(19), unsigned(1), "difference"),  # a one-bit factor selects
+    (signed(25), signed(26), "direct"),  # the direct form's signed 2c
+], ids=lambda v: str(v))
+def test_partial_products_sum_to_the_product(lane_shape, factor_shape, form):
+    """The loop's multiply in two stages (lookahead >= 8): every lane times
+    every factor, extremes and chunk boundaries included, equals the product."""
+    cfg = PipelineConfig().replace(method={"form": form, "lookahead": 8})
+    lane, factor = Signal(lane_shape), Signal(factor_shape)
+
+    def build(m):
+        al = ArcLogic(m, cfg)
+        words, layout = al.partial_products([lane], {"c2" if form == "direct" else "mant": factor})
+        # the register between the stages: the packed word as the loop holds it
+        held = Signal(len(words[0]))
+        m.d.comb += held.eq(words[0])
+        out = Signal(signed(len(lane) + len(factor) + 1))
+        m.d.comb += out.eq(al.sum_partials([held], layout)[0])
+        return out
+
+    def edges(shape):
+        lo, hi = (-(1 << (shape.width - 1)), (1 << (shape.width - 1)) - 1) if shape.signed \
+            else (0, (1 << shape.width) - 1)
+        near = [(1 << b) + d for b in (16, 17, 18, 34, 35) for d in (-1, 0, 1)]
+        return [v for v in [lo, hi, 0, 1, -1, *near, *(-x for x in near)] if lo <= v <= hi], lo, hi
+
+    rng = np.random.default_rng(lane_shape.width * 64 + factor_shape.width)
+    (la, llo, lhi), (fa, flo, fhi) = edges(lane_shape), edges(factor_shape)
+    cases = [{"lane": a, "factor": b} for a in la for b in fa]
+    cases += [{"lane": int(a), "factor": int(b)} for a, b in zip(
+        rng.integers(llo, lhi, size=300, endpoint=True),
+        rng.integers(flo, fhi, size=300, endpoint=True), strict=True)]
+    got = evaluate(build, {"lane": lane, "factor": factor}, cases)
+    assert got == [c["lane"] * c["factor"] for c in cases]

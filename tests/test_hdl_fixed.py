@@ -99,20 +99,28 @@ def test_constant_shift_round_matches_model(rounding, shift):
 
 @pytest.mark.parametrize("rounding", list(Rounding))
 @pytest.mark.parametrize("shift", [0, 1, 8])
-def test_add_shift_round_is_the_sum_in_one_adder(rounding, shift):
-    """The span unit's last adder (lookahead >= 8): ``a + shift_round(v)``."""
+@pytest.mark.parametrize("a_signed", [True, False], ids=["signed-a", "unsigned-a"])
+def test_add_shift_round_is_the_sum_in_one_adder(rounding, shift, a_signed):
+    """The span unit's last adder (lookahead >= 4): ``a + shift_round(v)``,
+    with exact ties at this shift and the values either side of them."""
     rng = np.random.default_rng(10 + shift)
-    a = Signal(signed(26))
+    a = Signal(signed(26) if a_signed else unsigned(25))
     v = Signal(signed(36))
 
     def build(m):
-        out = Signal(signed(37))
+        out = Signal(signed(38))
         m.d.comb += out.eq(add_shift_round(a, v, shift, rounding))
         return out
 
-    cases = [{"v": c["v"], "a": int(x)} for c, x in zip(
-        cases_with_ties(rng, 600, 36, shift), rng.integers(-(1 << 25), 1 << 25, size=600),
-        strict=True)]
+    count = 600
+    vs = rng.integers(-(1 << 35), 1 << 35, size=count)
+    if shift > 0:
+        k = rng.integers(-(1 << (34 - shift)), 1 << (34 - shift), size=count)
+        ties = ((2 * k + 1) << (shift - 1)) + rng.integers(-1, 2, size=count)
+        vs = np.where(rng.uniform(size=count) < 0.5, ties, vs)
+    lo, hi = (-(1 << 25), 1 << 25) if a_signed else (0, 1 << 25)
+    cases = [{"v": int(x), "a": int(y)} for x, y in zip(vs, rng.integers(lo, hi, size=count),
+                                                         strict=True)]
     got = evaluate(build, {"a": a, "v": v}, cases)
     want = [c["a"] + int(model_shift_round(np.int64(c["v"]), shift, rounding)) for c in cases]
     assert got == want

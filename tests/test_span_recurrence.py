@@ -19,6 +19,13 @@ def small_frame(seed=3, count=6, width=48, max_size=30):
     return frame_of(random_triangles(rng, count, width, 32, min_size=3, max_size=max_size))
 
 
+def frame_for(cfg, seed=3, max_size=30):
+    """:func:`small_frame` with spans longer than the prologue's ``2p``
+    steps, so that the loop runs."""
+    p = cfg.method.lookahead
+    return small_frame(seed, width=max(48, 6 * p), max_size=max(max_size, 5 * p))
+
+
 def check(cfg, frame, tmp_path, ready=1.0, seed=0):
     gold = golden(frame, cfg)
     recs = span_starts(frame, cfg, gold)
@@ -58,17 +65,24 @@ CONFIGS = {
 
 @pytest.mark.parametrize("name", list(CONFIGS))
 def test_span_unit_is_bit_exact(name, tmp_path):
-    p = CONFIGS[name].method.lookahead
-    # spans longer than the prologue's 2p steps, so the loop runs
-    check(CONFIGS[name], small_frame(width=max(48, 6 * p), max_size=max(30, 5 * p)), tmp_path)
+    check(CONFIGS[name], frame_for(CONFIGS[name]), tmp_path)
 
 
-def test_span_unit_timing(tmp_path):
+#: the timing contract at every form of the control: plain (default), and
+#: registered a step ahead (p4 with the rounding in the first output stage,
+#: p8 with it in the second, at pixel latency 2 and 4, and p16)
+TIMED = {**{k: CONFIGS[k] for k in ("default", "p4", "p8", "p16-convergent")},
+         "p8-latency-2": PipelineConfig().replace(method={"lookahead": 8},
+                                                  timing={"pixel_latency": 2})}
+
+
+@pytest.mark.parametrize("name", list(TIMED))
+def test_span_unit_timing(name, tmp_path):
     """Span starts always available: step t of span s happens in cycle
     1 + (steps of the spans before s) + t, and its pixel leaves
     pixel_latency cycles later."""
-    cfg = PipelineConfig()
-    run, recs = check(cfg, small_frame(), tmp_path)
+    cfg = TIMED[name]
+    run, recs = check(cfg, frame_for(cfg), tmp_path)
     want = []
     begin = 1
     for r in recs:
@@ -77,9 +91,9 @@ def test_span_unit_timing(tmp_path):
     assert run.out_cycles == want
 
 
-@pytest.mark.parametrize("name", ["default", "p8"])
+@pytest.mark.parametrize("name", ["default", "p4", "p8", "p16-convergent"])
 def test_backpressure_loses_nothing(name, tmp_path):
-    """o.ready at random (40 % of cycles): the same pixels, in order (at
-    lookahead 8 with the control registered a step ahead)."""
-    check(CONFIGS[name], small_frame(seed=5, width=48, max_size=40), tmp_path,
+    """o.ready at random (40 % of cycles): the same pixels, in order (from
+    lookahead 4 with the control registered and a skid register)."""
+    check(CONFIGS[name], frame_for(CONFIGS[name], seed=5, max_size=40), tmp_path,
           ready=0.4, seed=11)
