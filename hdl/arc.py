@@ -195,8 +195,13 @@ class ArcLogic:
             if self.form is Form.DIRECT:  # 2c = 2: the product is N 2**(Fs + 1)
                 return [self.node(Value.cast(n[i]) << (self.fs + 1)) for i in range(len(n))]
             return [Const(0) for _ in n]
-        factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
+        factor = self.loop_factor(coef)
         return [self.node(n[i] * factor) for i in range(len(n))]
+
+    def loop_factor(self, coef):
+        """What the loop multiplies each lane by: ``2c`` (direct form) or
+        ``k``'s mantissa (``coef`` as from :meth:`prepare`)."""
+        return coef["c2"] if self.form is Form.DIRECT else coef["mant"]
 
     def partial_products(self, n, coef):
         """:meth:`product` in two pipeline stages: the first, per lane, its
@@ -231,9 +236,8 @@ class ArcLogic:
         left by its offset, is the lane's :meth:`product`."""
         if self.cfg.method.linear:  # a constant factor: no multiplier to split
             return [(self.product([lane], coef)[0], 0)]
-        factor = coef["c2"] if self.form is Form.DIRECT else coef["mant"]
         terms = []
-        for b, ob in dsp_chunks(factor):
+        for b, ob in dsp_chunks(self.loop_factor(coef)):
             if len(b) == 1 and not b.shape().signed:
                 # a one-bit chunk (an 18-bit mantissa's top) selects the whole
                 # lane: one term, and no two-bit product for a multiplier

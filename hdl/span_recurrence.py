@@ -167,7 +167,7 @@ class SpanRecurrence(wiring.Component):
             # shift becomes a middle shift and a rounding stage, and its new
             # difference gets a register. The rest are plain delays. The
             # words are the same at every stage.
-            factor = coef["c2"] if cfg.method.form is Form.DIRECT else coef["mant"]
+            factor = al.loop_factor(coef)
             split = p >= PARTIAL_PRODUCTS_FROM
             if cfg.method.form is Form.DIFFERENCE and split:
                 kinds = ["partial", "product", "coarse", "middle", "rounded", "difference"]
@@ -241,8 +241,9 @@ class SpanRecurrence(wiring.Component):
             # the state words are rounded to the normal format a stage after
             # they are emitted, so the rounding adder does not follow the loop
             late = registered and lat >= 2 and not phong
-            words = [Signal.like(n[k], name=f"out_word_{k}") for k in range(lanes)]
-            m.d.sync += [w.eq(n[k]) for k, w in enumerate(words)] if late else []
+            if late:
+                words = [Signal.like(n[k], name=f"out_word_{k}") for k in range(lanes)]
+                m.d.sync += [w.eq(n[k]) for k, w in enumerate(words)]
             for a in range(1, lat):
                 m.d.sync += [valid[a].eq(valid[a - 1]), out[a].eq(out[a - 1])]
             # (with `late`, out[1].lanes is assigned after out[1].eq(out[0])

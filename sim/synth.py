@@ -138,12 +138,16 @@ def _run(cmd, cwd: Path, log: Path, what: str, say=None):
         raise SynthError(_failure(what, lines, kept))
 
 
+#: a yosys log's "N.M. Executing NAME pass" lines, and a tool's error lines
+_PASS = re.compile(r"Executing (\S+) pass")
+_ERROR = re.compile(r"(?:ERROR:|wasm trap:)(.*)")
+
+
 def _failure(what: str, lines: list[str], kept: Path) -> str:
     """A tool's failure in one line where its log says what and where (the
     last pass it entered, its last error), else with the log's last lines."""
-    passes = [m.group(1) for m in map(re.compile(r"Executing (\S+) pass").search, lines) if m]
-    errors = [m.group(1).strip() for m in map(re.compile(r"(?:ERROR:|wasm trap:)(.*)").search,
-                                              lines) if m]
+    passes = [m.group(1) for m in map(_PASS.search, lines) if m]
+    errors = [m.group(1).strip() for m in map(_ERROR.search, lines) if m]
     if errors:
         where = f" in its {passes[-1]} pass" if passes else ""
         return f"{what} failed{where}: {errors[-1]} (log {kept})"
@@ -223,9 +227,7 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
     seconds = {}
     t = time.perf_counter()
     say(f"yosys synth_ecp5 {top}" + (" (classic ABC)" if mapper == "abc" else ""))
-    if mapper == "abc":
-        _yosys(verilog, top, work, abc9=False, say=say)
-    else:
+    if mapper == "abc9":
         try:
             _yosys(verilog, top, work, abc9=True, say=say)
         except SynthError:
@@ -233,7 +235,8 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
             # ABC mapping is the flow's fallback, and the record says so
             say(f"yosys synth_ecp5 {top}: ABC9 failed, mapping with ABC")
             mapper = "abc"
-            _yosys(verilog, top, work, abc9=False, say=say)
+    if mapper == "abc":
+        _yosys(verilog, top, work, abc9=False, say=say)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
     cells = _cells(json.loads((work / f"{top}.stat.json").read_text()))
     if logic_cells(cells) > DEVICE_LOGIC_CELLS:
@@ -256,12 +259,13 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
 def read_flow(work: Path, top: str) -> FlowResult:
     """The figures of a :func:`run_flow` in ``work``, from its JSON reports."""
     stat = json.loads((work / f"{top}.stat.json").read_text())
+    cells = _cells(stat)
     flow = json.loads((work / f"{top}.flow.json").read_text())
     if flow.get("over_capacity"):
-        if logic_cells(_cells(stat)) <= DEVICE_LOGIC_CELLS:  # FLOW_VERSION was not bumped
+        if logic_cells(cells) <= DEVICE_LOGIC_CELLS:  # FLOW_VERSION was not bumped
             raise SynthError(f"{work} holds a refusal the device's limits no longer give: "
                              "remove it")
-        return FlowResult(_cells(stat), 0.0, {}, {}, flow["seconds"], flow["mapper"], True)
+        return FlowResult(cells, 0.0, {}, {}, flow["seconds"], flow["mapper"], True)
     report = json.loads((work / f"{top}.report.json").read_text())
     fmax = report.get("fmax") or {}
     if not fmax:
@@ -269,7 +273,7 @@ def read_flow(work: Path, top: str) -> FlowResult:
     achieved = min(v["achieved"] for v in fmax.values())
     util = {k: {"used": v.get("used"), "available": v.get("available")}
             for k, v in (report.get("utilization") or {}).items() if v.get("used")}
-    return FlowResult(_cells(stat), float(achieved), _critical_path(report), util,
+    return FlowResult(cells, float(achieved), _critical_path(report), util,
                       flow["seconds"], flow["mapper"])
 
 
