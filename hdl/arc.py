@@ -14,6 +14,7 @@ from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import (
     add_shift_round,
+    node,
     shift_round,
     shift_round_coarse,
     shift_round_fine,
@@ -21,7 +22,7 @@ from .fixed import (
     shift_round_middle,
 )
 from .records import LANES, SHIFT_BITS, diff_format
-from .scaled import SValue, clamp, node
+from .scaled import SValue, clamp
 
 __all__ = ["ArcLogic", "LANE_HEADROOM", "dsp_chunks"]
 

@@ -12,11 +12,39 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from amaranth.hdl import Cat, Const, Mux, Shape, Value, signed, unsigned
+from amaranth.hdl import (
+    Cat,
+    Const,
+    Module,
+    Mux,
+    Shape,
+    Signal,
+    Value,
+    signed,
+    unsigned,
+)
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
-__all__ = ["fixed_shape", "shift_round", "add_shift_round", "ShiftAmount", "shift_left",
-           "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
+__all__ = ["WORD_BITS", "node", "fixed_shape", "shift_round", "add_shift_round", "ShiftAmount",
+           "shift_left", "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
+
+
+#: the widest word a node carries: the golden model computes in int64, so
+#: every intermediate fits 64 bits for valid input, and wrapping at 64 bits is
+#: exactly what the model's arithmetic does
+WORD_BITS = 64
+
+
+def node(m: Module, expr, shape=None, name=None) -> Signal:
+    """``expr`` as a combinational signal: keeps expressions shallow."""
+    expr = Value.cast(expr)
+    if shape is None:
+        shape = expr.shape()
+        if shape.width > WORD_BITS:
+            shape = signed(WORD_BITS) if shape.signed else unsigned(WORD_BITS)
+    s = Signal(shape, name=name)
+    m.d.comb += s.eq(expr)
+    return s
 
 
 def fixed_shape(fmt: FixedFormat) -> Shape:

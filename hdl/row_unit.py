@@ -9,15 +9,12 @@ from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 
 from .arc import ArcLogic
+from .edge_walker import span_bounds, walker_layout, walker_next
+from .fixed import node
 from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
-from .scaled import node
 from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
 
 __all__ = ["RowUnit"]
-
-#: the raster's "no bound yet"
-FAR = 1 << 28
-
 
 class RowUnit(wiring.Component):
     """Issues the rows of set-up triangles, one every ``row_interval``
@@ -94,10 +91,19 @@ class RowUnit(wiring.Component):
                           for k in range(p)])
             now_j.append(node(m, Mux(take, 0, ring_j[e])))
 
+        # -- the raster's walkers: each edge's bound at the row -------------
+        wl = walker_layout(cfg)
+        walk = [(Signal(wl["bound"].shape, name=f"e{e}_bound"),
+                 Signal(wl["rem"].shape, name=f"e{e}_rem")) for e in range(3)]
+        walk_now = [(node(m, Mux(take, self.i.payload.edges[e].walk.bound, walk[e][0])),
+                     node(m, Mux(take, self.i.payload.edges[e].walk.rem, walk[e][1])))
+                    for e in range(3)]
+
         # -- the row's arithmetic, in a block of its own (it changes only
         # when the row does)
         m.submodules.logic = logic = RowLogic(cfg, self.width)
         m.d.comb += [logic.tri.eq(tri), logic.r.eq(r_now)]
+        m.d.comb += [logic.bounds[e].eq(walk_now[e][0]) for e in range(3)]
         for e in range(3):
             m.d.comb += [logic.edge_n[e][i].eq(now_n[e][0][i]) for i in range(LANES)]
         short_is_1 = logic.short_is_1
@@ -122,6 +128,14 @@ class RowUnit(wiring.Component):
             m.d.sync += [r.eq(r_now + 1), busy.eq(~last), cool.eq(ir - 1)]
         with m.Elif(take):
             m.d.sync += [r.eq(0), busy.eq(self.i.payload.rows != 0)]
+
+        # every row is issued once, in order: each walker steps to the next
+        for e in range(3):
+            with m.If(issue):
+                nxt = walker_next(m, tri.edges[e].walk, *walk_now[e])
+                m.d.sync += [walk[e][0].eq(nxt[0]), walk[e][1].eq(nxt[1])]
+            with m.Elif(take):
+                m.d.sync += [walk[e][0].eq(walk_now[e][0]), walk[e][1].eq(walk_now[e][1])]
 
         # each ring's next (N, D) from its slot 0. Edges 1 and 2 (the short
         # ones) are never served in the same row, so one recurrence datapath
@@ -195,6 +209,7 @@ class RowLogic(wiring.Component):
     Members
     -------
     tri : ``In(setup_layout(cfg))``; r : ``In(unsigned(ROW_BITS))`` the row
+    bounds : ``In`` the three edge walkers' bounds at the row
     edge_n : ``In`` the three edges' normals at the row
     record : ``Out(span_start_layout(cfg))``; visible, short_is_1 : ``Out(1)``
     """
@@ -206,6 +221,7 @@ class RowLogic(wiring.Component):
         super().__init__({
             "tri": In(setup_layout(cfg)),
             "r": In(unsigned(ROW_BITS)),
+            "bounds": In(data.ArrayLayout(walker_layout(cfg)["bound"].shape, 3)),
             "edge_n": In(data.ArrayLayout(data.ArrayLayout(signed(st.width), LANES), 3)),
             "record": Out(span_start_layout(cfg)),
             "visible": Out(1),
@@ -225,29 +241,8 @@ class RowLogic(wiring.Component):
         tri = self.tri
         y = node(m, tri.first_row + self.r)
         py = node(m, y * one + half)
-        vx = [Value.cast(tri.v[k].x) for k in range(3)]
-        vy = [Value.cast(tri.v[k].y) for k in range(3)]
-        # the raster's edges run around the triangle with its inside on the left
-        ox = [vx[0], node(m, Mux(tri.flip, vx[2], vx[1])), node(m, Mux(tri.flip, vx[1], vx[2]))]
-        oy = [vy[0], node(m, Mux(tri.flip, vy[2], vy[1])), node(m, Mux(tri.flip, vy[1], vy[2]))]
-        lo = Value.cast(-FAR)
-        hi = Value.cast(FAR)
-        flat_out = Value.cast(0)
-        for e in range(3):
-            ax, ay, bx, by = ox[e], oy[e], ox[(e + 1) % 3], oy[(e + 1) % 3]
-            dx, dy = node(m, bx - ax), node(m, by - ay)
-            top_left = (dy < 0) | ((dy == 0) & (dx > 0))
-            thresh = Mux(top_left, 0, 1)
-            alpha = node(m, -(dy * one))
-            beta = node(m, dx * (py - ay) - dy * (half - ax))
-            need = node(m, thresh - beta)
-            safe = node(m, Mux(alpha == 0, 1, alpha))
-            lower = node(m, -((-need) // safe))
-            upper = node(m, need // safe)
-            lo = node(m, Mux((alpha > 0) & (lower > lo), lower, lo))
-            hi = node(m, Mux((alpha < 0) & (upper + 1 < hi), upper + 1, hi))
-            flat_out = flat_out | ((alpha == 0) & (beta < thresh))
-        hi = node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))
+        lo, hi = span_bounds(m, [tri.edges[e].walk for e in range(3)],
+                             [self.bounds[e] for e in range(3)])
         w = self.width
         x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
         x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))

@@ -10,33 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from amaranth.hdl import Const, Module, Mux, Signal, Value, signed, unsigned
+from amaranth.hdl import Const, Module, Mux, Value, signed
 from arcshade.model.fixed import Rounding
 
-from .fixed import shift_left, shift_round
+from .divider import divmod_unsigned
+from .fixed import WORD_BITS, node, shift_left, shift_round
 
-__all__ = ["EXP_BITS", "SValue", "bit_length", "isqrt", "clamp", "node"]
+__all__ = ["EXP_BITS", "SValue", "bit_length", "isqrt", "clamp"]
 
 #: width of a scaled word's exponent (values from 2**-256 to 2**255)
 EXP_BITS = 10
-#: the widest word a node carries: the golden model computes in int64, so
-#: every intermediate fits 64 bits for valid input, and wrapping at 64 bits is
-#: exactly what the model's arithmetic does
-WORD_BITS = 64
-
-
-def node(m: Module, expr, shape=None, name=None) -> Signal:
-    """``expr`` as a combinational signal: keeps expressions shallow."""
-    expr = Value.cast(expr)
-    if shape is None:
-        shape = expr.shape()
-        if shape.width > WORD_BITS:
-            shape = signed(WORD_BITS) if shape.signed else unsigned(WORD_BITS)
-    s = Signal(shape, name=name)
-    m.d.comb += s.eq(expr)
-    return s
-
-
 def bit_length(m: Module, v: Value) -> Value:
     """Bits of unsigned ``v``: the position of its leading one, plus one
     (a leading-one detector, as a tree of depth log2 of the width)."""
@@ -108,12 +91,13 @@ class SValue:
 
     def recip(self, m: Module) -> SValue:
         b = self.bits
-        q = node(m, Const(1 << (2 * b), 2 * b + 1) // Mux(self.mant == 0, 1, self.mant))
+        q, _ = divmod_unsigned(m, Const(1 << (2 * b), 2 * b + 1),
+                               Mux(self.mant == 0, 1, self.mant))
         return SValue.from_int(m, q, -2 * b - self.exp, b)._zero_where(self.mant == 0)
 
     def div(self, m: Module, other: SValue) -> SValue:
         b = self.bits
-        q = node(m, (self.mant << b) // Mux(other.mant == 0, 1, other.mant))
+        q, _ = divmod_unsigned(m, self.mant << b, Mux(other.mant == 0, 1, other.mant))
         return SValue.from_int(m, q, self.exp - other.exp - b, b)._zero_where(other.mant == 0)
 
     def sqrt(self, m: Module) -> SValue:

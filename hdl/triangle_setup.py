@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from amaranth.hdl import Array, Module, Mux, Signal, Value, signed, unsigned
+from amaranth.hdl import Array, Const, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 from arcshade.model.geometry import EDGE_ENDS
 
 from .arc import ArcLogic
-from .fixed import fixed_shape
+from .divider import divmod_unsigned
+from .edge_walker import walker_layout, walker_start
+from .fixed import fixed_shape, node
 from .records import LANES, TRI_BITS, coef_layout, diff_format, lanes_of, state_format
-from .scaled import EXP_BITS, SValue, node
+from .scaled import EXP_BITS, SValue
 
 __all__ = [
     "EDGE_CYCLES",
@@ -60,7 +62,8 @@ def scaled_layout(cfg: PipelineConfig) -> data.StructLayout:
 
 def edge_layout(cfg: PipelineConfig) -> data.StructLayout:
     """One edge, top to bottom: geometry, the reciprocal for row offsets,
-    and its recurrence (first ``2p`` values, phase states, coefficient)."""
+    the raster's walker along it, and its recurrence (first ``2p`` values,
+    phase states, coefficient)."""
     p = cfg.method.lookahead
     st = state_format(cfg)
     ph = diff_format(cfg) if cfg.method.form is Form.DIFFERENCE else st
@@ -70,6 +73,7 @@ def edge_layout(cfg: PipelineConfig) -> data.StructLayout:
         "dx": signed(coord.width + 1), "dy": signed(coord.width + 1),
         "first_row": signed(ROW_BITS),
         "recip": unsigned(OFFSET_RECIP_BITS + 1),
+        "walk": walker_layout(cfg),
         "init": data.ArrayLayout(lanes_of(st), 2 * p),
         "phase": data.ArrayLayout(lanes_of(ph), p),
         "coef": coef_layout(cfg),
@@ -144,11 +148,13 @@ def sort_vertices(m: Module, cfg: PipelineConfig, rec):
     return [it[0] for it in items], [it[1] for it in items], [it[2] for it in items]
 
 
-def edge_setup(m: Module, cfg: PipelineConfig, top, bot) -> tuple[dict, Value]:
+def edge_setup(m: Module, cfg: PipelineConfig, top, bot, reverse, y_first) -> tuple[dict, Value]:
     """One edge from its top and bottom vertices (each ``(x, y, n)`` of
     sorted values, as :func:`sort_vertices` gives them): a dict of values
     for :func:`edge_layout`, and the edge's chord word (for the
-    subdivision flag, :func:`needs_subdivision`)."""
+    subdivision flag, :func:`needs_subdivision`). The raster walks the
+    edge from bottom to top where ``reverse`` (:func:`raster_reversed`),
+    from the triangle's first row ``y_first``."""
     f = cfg.formats
     s = f.subpixel_bits
     one, half = 1 << s, (1 << s) >> 1
@@ -169,12 +175,25 @@ def edge_setup(m: Module, cfg: PipelineConfig, top, bot) -> tuple[dict, Value]:
         n0, d1 = al.arc_start(na, nb, d, k)
     c1, cp = al.recurrence_coefficients(k)
     init, phase = al.prologue(n0, d1, c1)
-    recip = node(m, (1 << OFFSET_RECIP_BITS) // Mux(dy > 0, dy * one, one))
+    recip, _ = divmod_unsigned(m, Const(1 << OFFSET_RECIP_BITS, OFFSET_RECIP_BITS + 1),
+                               Mux(dy > 0, dy * one, one))
+    ends = [(xa, ya), (xb, yb)]
+    a = [node(m, Mux(reverse, u, v)) for u, v in zip(ends[1], ends[0], strict=True)]
+    b = [node(m, Mux(reverse, u, v)) for u, v in zip(ends[0], ends[1], strict=True)]
     return {
         "ax": xa, "ay": ya, "dx": dx, "dy": dy, "first_row": er, "recip": recip,
+        "walk": walker_start(m, cfg, a, b, y_first),
         "init": init, "phase": phase,
         "coef": al.prepare(cp if cfg.method.lookahead > 1 else c1),
     }, chord
+
+
+def raster_reversed(edge, flip) -> Value:
+    """The raster runs around a triangle with its inside on the left:
+    ``V0 -> V1 -> V2`` of the sorted vertices, or ``V0 -> V2 -> V1`` where
+    they wind negatively (``flip``). So it walks edge 0 (``V0 V2``) from
+    bottom to top unless flipped, and edges 1 and 2 only when flipped."""
+    return Value.cast(flip) ^ (Value.cast(edge) == 0)
 
 
 def needs_subdivision(cfg: PipelineConfig, chord) -> Value:
@@ -226,8 +245,9 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
     :func:`setup_layout`."""
     x, y, n = sort_vertices(m, cfg, rec)
     out = triangle_fields(m, cfg, x, y, n, height)
-    edges = [edge_setup(m, cfg, (x[t], y[t], n[t]), (x[b], y[b], n[b]))
-             for t, b in EDGE_ENDS.tolist()]
+    edges = [edge_setup(m, cfg, (x[t], y[t], n[t]), (x[b], y[b], n[b]),
+                        raster_reversed(e, out["flip"]), out["first_row"])
+             for e, (t, b) in enumerate(EDGE_ENDS.tolist())]
     flags = [needs_subdivision(cfg, chord) for _, chord in edges]
     out.update(tri=rec.tri, edges=[e for e, _ in edges], subdivide=sum(flags) != 0)
     return out
@@ -253,7 +273,8 @@ def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
 
     top, bot = ((at(end, x), at(end, y), [at(end, [v[i] for v in n]) for i in range(LANES)])
                 for end in (0, 1))
-    edge, chord = edge_setup(m, cfg, top, bot)
+    edge, chord = edge_setup(m, cfg, top, bot, raster_reversed(step, out["flip"]),
+                             out["first_row"])
     flag = node(m, needs_subdivision(cfg, chord))
     kept = [Signal(edge_layout(cfg), name=f"edge_{e}") for e in range(EDGE_CYCLES - 1)]
     flagged = Signal()  # an earlier edge of this triangle needs subdivision

@@ -1,0 +1,106 @@
+"""The raster's edge walkers: each edge's bound on a row's span, stepped from
+row to row without a division.
+
+:func:`arcshade.model.raster.rasterise` bounds row ``y``'s span by each
+edge ``a -> b`` of the triangle, oriented with its inside on the left:
+pixel ``x`` is inside when ``alpha x >= need(y)``, with ``alpha = -dy one``
+and ``need(y) = thresh - E(half, py)``. With ``d = |alpha|`` that is one
+floor division per edge and row:
+
+- ``alpha > 0`` bounds the span from the left, ``lo >= (need + d - 1) // d``;
+- ``alpha < 0`` from the right, ``hi <= (d - need) // d``;
+- ``alpha = 0`` (a horizontal edge) empties the row when ``need > 0``: with
+  ``d = 1`` the same formula gives ``-need``, negative then.
+
+``need`` falls by ``dx one`` from one row to the next, so each numerator
+moves by a constant ``delta``. The setup divides twice per edge, the first
+row's numerator and ``delta`` (quotient and remainder each); a row then
+adds the step's quotient and remainder to its own, and carries one when the
+remainders reach ``d``: ``(n + delta) // d = n // d + delta // d + c``,
+``c = (n % d + delta % d >= d)``. The row unit has no divider.
+"""
+
+from __future__ import annotations
+
+from amaranth.hdl import Module, Mux, Value, signed, unsigned
+from amaranth.lib import data
+from arcshade.model.config import PipelineConfig
+
+from .divider import divmod_floor
+from .fixed import fixed_shape, node
+
+__all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "FAR"]
+
+#: the raster's "no bound yet", beyond every bound a live triangle's row has
+FAR = 1 << 28
+
+
+def _widths(cfg: PipelineConfig) -> tuple[int, int, int]:
+    """Bits of a bound (signed), a divisor or remainder (unsigned), and a
+    step's quotient (signed): coordinates below ``2**c`` in magnitude give
+    ``|dx|, |dy| < 2**(c+1)``, ``d < 2**(c+1+s)``, edge functions below
+    ``2**(2c+3)`` at the rows of the triangle and so numerators below
+    ``2**(2c+4)``, and steps of at most ``|dx| one`` (a horizontal edge's
+    divisor is 1)."""
+    s = cfg.formats.subpixel_bits
+    c = fixed_shape(cfg.formats.coord).width - 1
+    return 2 * c + 5, c + 1 + s, c + 3 + s
+
+
+def walker_layout(cfg: PipelineConfig) -> data.StructLayout:
+    """One edge's walker: the bound at the current row, its remainder, the
+    step and its remainder, the divisor, and which side the edge bounds."""
+    bound, divisor, step = _widths(cfg)
+    return data.StructLayout({
+        "bound": signed(bound), "rem": unsigned(divisor),
+        "step": signed(step), "rem_step": unsigned(divisor),
+        "divisor": unsigned(divisor),
+        "left": unsigned(1),  # alpha > 0: a bound on lo
+        "right": unsigned(1),  # alpha < 0: a bound on hi; neither: horizontal
+    })
+
+
+def walker_start(m: Module, cfg: PipelineConfig, a, b, y_first) -> dict:
+    """The walker of raster edge ``a -> b`` (each ``(x, y)``, the inside on
+    its left) at row ``y_first``: a dict of values for :func:`walker_layout`."""
+    bound_bits, divisor_bits, step_bits = _widths(cfg)
+    s = cfg.formats.subpixel_bits
+    one, half = 1 << s, (1 << s) >> 1
+    (ax, ay), (bx, by) = a, b
+    dx, dy = node(m, Value.cast(bx) - ax), node(m, Value.cast(by) - ay)
+    top_left = (dy < 0) | ((dy == 0) & (dx > 0))
+    thresh = Mux(top_left, 0, 1)
+    py = node(m, Value.cast(y_first) * one + half)
+    need = node(m, thresh - (dx * (py - ay) - dy * (half - ax)))
+    left, right = node(m, dy < 0), node(m, dy > 0)  # alpha = -dy one
+    d = node(m, Mux(dy < 0, -dy, dy) * one, unsigned(divisor_bits))
+    divisor = node(m, Mux(d == 0, 1, d), unsigned(divisor_bits))
+    num = node(m, Mux(left, need + d - 1, d - need), signed(bound_bits))
+    # need falls by dx one a row, so the numerator moves by -+ dx one
+    delta = node(m, Mux(left, -dx, dx) * one, signed(step_bits))
+    bound, rem = divmod_floor(m, num, divisor)
+    step, rem_step = divmod_floor(m, delta, divisor)
+    return {"bound": bound, "rem": rem, "step": step, "rem_step": rem_step,
+            "divisor": divisor, "left": left, "right": right}
+
+
+def walker_next(m: Module, walker, bound, rem) -> tuple[Value, Value]:
+    """The bound and remainder of the row after one at ``bound``, ``rem``,
+    for the walker view ``walker`` (its step, remainder step and divisor)."""
+    total = node(m, Value.cast(rem) + walker.rem_step)
+    carry = node(m, total >= walker.divisor)
+    new_rem = node(m, Mux(carry, total - walker.divisor, total)[: len(walker.divisor)])
+    return node(m, bound + walker.step + carry, signed(len(bound))), new_rem
+
+
+def span_bounds(m: Module, walkers, bounds) -> tuple[Value, Value]:
+    """A row's covered interval ``[lo, hi)``, unclipped, from the three
+    walkers (views) and their bounds at the row (``hi <= lo``: empty)."""
+    lo, hi = Value.cast(-FAR), Value.cast(FAR)
+    flat_out = Value.cast(0)
+    for w, bound in zip(walkers, bounds, strict=True):
+        bound = Value.cast(bound)
+        lo = node(m, Mux(w.left & (bound > lo), bound, lo))
+        hi = node(m, Mux(w.right & (bound < hi), bound, hi))
+        flat_out = flat_out | (~w.left & ~w.right & (bound < 0))
+    return lo, node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))

@@ -1,0 +1,62 @@
+"""The restoring dividers against Python's floor division and modulo."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from amaranth.hdl import Signal, signed, unsigned
+from arcshade.hdl.divider import divmod_floor, divmod_unsigned
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from .rtl_util import evaluate
+
+
+def run(n_shape, d_bits, cases, floor):
+    n, d = Signal(n_shape), Signal(unsigned(d_bits))
+    divide = divmod_floor if floor else divmod_unsigned
+
+    def build(m):
+        q, r = divide(m, n, d)
+        return [q, r]
+
+    got = evaluate(build, {"n": n, "d": d}, cases)
+    return [tuple(v) for v in got]
+
+
+@pytest.mark.parametrize(("n_shape", "d_bits"), [
+    (unsigned(6), 3), (unsigned(3), 5), (unsigned(5), 5), (signed(6), 3), (signed(4), 5)])
+def test_every_small_division_is_exact(n_shape, d_bits):
+    """Every dividend against every non-zero divisor, dividends wider,
+    narrower and as wide as the divisor (the narrow first stages)."""
+    lo, hi = (-(1 << (n_shape.width - 1)), 1 << (n_shape.width - 1)) if n_shape.signed \
+        else (0, 1 << n_shape.width)
+    cases = [{"n": a, "d": b} for a, b in itertools.product(range(lo, hi), range(1, 1 << d_bits))]
+    got = run(n_shape, d_bits, cases, floor=n_shape.signed)
+    assert got == [divmod(c["n"], c["d"]) for c in cases]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.integers(-(1 << 39), (1 << 39) - 1), st.integers(1, (1 << 21) - 1)),
+                min_size=20, max_size=20),
+       st.booleans())
+def test_wide_floor_division_is_exact(pairs, small_divisors):
+    """40-bit signed dividends over 21-bit divisors (the raster's edge
+    functions over ``|dy| * one``), with exact multiples and their
+    neighbours, where the floor and the remainder turn."""
+    if small_divisors:
+        pairs = [(n, d % 37 + 1) for n, d in pairs]
+    pairs += [(q * d + e, d) for (q, d) in [(p[0] >> 21, p[1]) for p in pairs[:6]]
+              for e in (-1, 0, 1) if -(1 << 39) <= q * d + e < (1 << 39)]
+    cases = [{"n": n, "d": d} for n, d in pairs]
+    assert run(signed(40), 21, cases, floor=True) == [divmod(n, d) for n, d in pairs]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, (1 << 49) - 1), st.integers(1, (1 << 24) - 1)),
+                min_size=20, max_size=20))
+def test_wide_unsigned_division_is_exact(pairs):
+    """49-bit dividends over 24-bit divisors (a scaled word's quotient)."""
+    cases = [{"n": n, "d": d} for n, d in pairs]
+    assert run(unsigned(49), 24, cases, floor=False) == [divmod(n, d) for n, d in pairs]
