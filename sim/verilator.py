@@ -3,7 +3,7 @@ C++ harness ``harness.cpp``, fed a stimulus file, its pixel stream read back.
 
 The build (Verilog, then Verilator and the C++ compiler) is cached per
 configuration and screen size (:mod:`arcshade.sim.build_cache`); a run is one
-process that simulates about 1.3e5 cycles per second (docs/benchmarks.md).
+process that simulates about 1e5 cycles per second (docs/benchmarks.md).
 """
 
 from __future__ import annotations
