@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
@@ -60,3 +61,20 @@ def test_wide_unsigned_division_is_exact(pairs):
     """49-bit dividends over 24-bit divisors (a scaled word's quotient)."""
     cases = [{"n": n, "d": d} for n, d in pairs]
     assert run(unsigned(49), 24, cases, floor=False) == [divmod(n, d) for n, d in pairs]
+
+
+@pytest.mark.parametrize("block", ["setup", "rows", "pixels"])
+def test_no_block_leaves_a_division_to_yosys(block):
+    """yosys maps ``//`` and ``%`` each to a divider as wide as the widest
+    operand in every stage (docs/synthesis.md#what-fits): every division of
+    the design is a restoring array here, and the row unit divides not at
+    all (its edge walkers add)."""
+    from amaranth.back import rtlil
+    from arcshade.model.config import PipelineConfig
+    from arcshade.sim.synth import block_component
+
+    text = rtlil.convert(block_component(PipelineConfig(), 64, 32, block), emit_src=False)
+    cells = re.findall(r"^\s*cell \\?\$(\w+)", text, flags=re.M)
+    assert cells and not {"div", "mod", "divfloor", "modfloor"} & set(cells)
+    if block == "rows":
+        assert "sub" in cells  # sanity: the pattern reads cell types
