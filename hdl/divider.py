@@ -31,6 +31,7 @@ def divmod_unsigned(m: Module, n, d) -> tuple[Value, Value]:
     quotient bits and the remainder ``n`` (cut to ``len(d)`` bits): callers
     guard it, as with ``//``.
     """
+    constant = n.value if isinstance(n, Const) else None
     n, d = Value.cast(n).as_unsigned(), Value.cast(d).as_unsigned()
     dw = len(d)
     rem = Const(0, 0)
@@ -38,7 +39,12 @@ def divmod_unsigned(m: Module, n, d) -> tuple[Value, Value]:
     for i in reversed(range(len(n))):
         t = Cat(n[i], rem)  # at most dw + 1 bits: rem < d
         w = len(t)
-        if w < dw:
+        if w == 1 and constant is not None and constant >> i & 1:
+            # a constant dividend's leading one (a reciprocal's): 1 >= d[0]
+            # always, and written out it is a constant comparison to lint
+            ge = node(m, d[1:] == 0)
+            low = d[:1]
+        elif w < dw:
             # t < 2**w: it can hold d only when d's high bits are zero
             ge = node(m, (d[w:] == 0) & (t >= d[:w]))
             low = d[:w]
