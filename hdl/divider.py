@@ -31,7 +31,6 @@ def divmod_unsigned(m: Module, n, d) -> tuple[Value, Value]:
     quotient bits and the remainder ``n`` (cut to ``len(d)`` bits): callers
     guard it, as with ``//``.
     """
-    constant = n.value if isinstance(n, Const) else None
     n, d = Value.cast(n).as_unsigned(), Value.cast(d).as_unsigned()
     dw = len(d)
     rem = Const(0, 0)
@@ -39,23 +38,21 @@ def divmod_unsigned(m: Module, n, d) -> tuple[Value, Value]:
     for i in reversed(range(len(n))):
         t = Cat(n[i], rem)  # at most dw + 1 bits: rem < d
         w = len(t)
-        if w == 1 and constant is not None and constant >> i & 1:
-            # a constant dividend's leading one (a reciprocal's): 1 >= d[0]
-            # always, and written out it is a constant comparison to lint
-            ge = node(m, d[1:] == 0)
-            low = d[:1]
-        elif w < dw:
-            # t < 2**w: it can hold d only when d's high bits are zero
-            ge = node(m, (d[w:] == 0) & (t >= d[:w]))
-            low = d[:w]
-        else:
-            ge = node(m, t >= d)
-            low = d
+        low = d[:w] if w < dw else d
+        # t < 2**w: where w < dw it can hold d only when d's high bits are zero
+        ge = node(m, _at_least(t, low) & (d[w:] == 0) if w < dw else _at_least(t, low))
         rem = node(m, Mux(ge, t - low, t)[: min(w, dw)], unsigned(min(w, dw)))
         bits.append(ge)
     q = node(m, Cat(*reversed(bits)), unsigned(len(n)))
     r = node(m, rem, unsigned(dw)) if len(rem) < dw else rem
     return q, r
+
+
+def _at_least(t: Value, low: Value) -> Value:
+    """``t >= low``; for one-bit words ``t | ~low``, which is the same and,
+    with a constant ``t`` (a reciprocal's leading one), no constant
+    comparison for lint to flag."""
+    return t | ~low if len(t) == len(low) == 1 else t >= low
 
 
 def divmod_floor(m: Module, n, d) -> tuple[Value, Value]:

@@ -9,8 +9,9 @@ floor division per edge and row:
 
 - ``alpha > 0`` bounds the span from the left, ``lo >= (need + d - 1) // d``;
 - ``alpha < 0`` from the right, ``hi <= (d - need) // d``;
-- ``alpha = 0`` (a horizontal edge) empties the row when ``need > 0``: with
-  ``d = 1`` the same formula gives ``-need``, negative then.
+- ``alpha = 0`` (a horizontal edge) empties the row when ``need > 0``:
+  the right-hand numerator with ``d = 0``, divided by 1, is ``-need``,
+  negative then.
 
 ``need`` falls by ``dx one`` from one row to the next, so each numerator
 moves by a constant ``delta``. The setup divides twice per edge, the first
@@ -31,7 +32,8 @@ from .fixed import fixed_shape, node
 
 __all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "FAR"]
 
-#: the raster's "no bound yet", beyond every bound a live triangle's row has
+#: the raster's "no bound yet": every walked row of a live triangle crosses a
+#: left and a right edge, whose bounds on its span lie well inside this
 FAR = 1 << 28
 
 
@@ -74,6 +76,7 @@ def walker_start(m: Module, cfg: PipelineConfig, a, b, y_first) -> dict:
     need = node(m, thresh - (dx * (py - ay) - dy * (half - ax)))
     left, right = node(m, dy < 0), node(m, dy > 0)  # alpha = -dy one
     d = node(m, Mux(dy < 0, -dy, dy) * one, unsigned(divisor_bits))
+    # a horizontal edge keeps d = 0 in its numerator and divides by 1
     divisor = node(m, Mux(d == 0, 1, d), unsigned(divisor_bits))
     num = node(m, Mux(left, need + d - 1, d - need), signed(bound_bits))
     # need falls by dx one a row, so the numerator moves by -+ dx one

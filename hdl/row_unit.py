@@ -16,12 +16,14 @@ from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
 
 __all__ = ["RowUnit"]
 
+
 class RowUnit(wiring.Component):
     """Issues the rows of set-up triangles, one every ``row_interval``
     cycles, and a span start for each row with visible pixels.
 
-    Per row it evaluates the three edge functions at the row's pixel centres
-    (the raster of :mod:`arcshade.model.raster`), takes the two active edges'
+    Per row it takes the span from the three edge walkers' bounds (the
+    raster of :mod:`arcshade.model.raster`, stepped by
+    :mod:`arcshade.hdl.edge_walker`), takes the two active edges'
     normals from their recurrences, and forms the span's first normal, first
     step, first ``2p`` values and phase states, as the golden model does.
 
@@ -131,8 +133,8 @@ class RowUnit(wiring.Component):
 
         # every row is issued once, in order: each walker steps to the next
         for e in range(3):
+            nxt = walker_next(m, tri.edges[e].walk, *walk_now[e])
             with m.If(issue):
-                nxt = walker_next(m, tri.edges[e].walk, *walk_now[e])
                 m.d.sync += [walk[e][0].eq(nxt[0]), walk[e][1].eq(nxt[1])]
             with m.Elif(take):
                 m.d.sync += [walk[e][0].eq(walk_now[e][0]), walk[e][1].eq(walk_now[e][1])]

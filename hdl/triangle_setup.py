@@ -177,9 +177,8 @@ def edge_setup(m: Module, cfg: PipelineConfig, top, bot, reverse, y_first) -> tu
     init, phase = al.prologue(n0, d1, c1)
     recip, _ = divmod_unsigned(m, Const(1 << OFFSET_RECIP_BITS, OFFSET_RECIP_BITS + 1),
                                Mux(dy > 0, dy * one, one))
-    ends = [(xa, ya), (xb, yb)]
-    a = [node(m, Mux(reverse, u, v)) for u, v in zip(ends[1], ends[0], strict=True)]
-    b = [node(m, Mux(reverse, u, v)) for u, v in zip(ends[0], ends[1], strict=True)]
+    a = (node(m, Mux(reverse, xb, xa)), node(m, Mux(reverse, yb, ya)))
+    b = (node(m, Mux(reverse, xa, xb)), node(m, Mux(reverse, ya, yb)))
     return {
         "ax": xa, "ay": ya, "dx": dx, "dy": dy, "first_row": er, "recip": recip,
         "walk": walker_start(m, cfg, a, b, y_first),
