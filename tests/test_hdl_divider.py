@@ -6,7 +6,7 @@ import itertools
 import re
 
 import pytest
-from amaranth.hdl import Signal, signed, unsigned
+from amaranth.hdl import Const, Signal, signed, unsigned
 from arcshade.hdl.divider import divmod_floor, divmod_unsigned
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -78,3 +78,18 @@ def test_no_block_leaves_a_division_to_yosys(block):
     assert cells and not {"div", "mod", "divfloor", "modfloor"} & set(cells)
     if block == "rows":
         assert "sub" in cells  # sanity: the pattern reads cell types
+
+
+@pytest.mark.parametrize(("dividend", "d_bits"), [(1 << 8, 5), (1 << 12, 12), (0b101101, 4)])
+def test_a_constant_dividend_over_every_divisor(dividend, d_bits):
+    """The reciprocals' form: a constant dividend (a power of two, or any
+    constant) over every non-zero divisor, where yosys folds the first
+    stages' comparisons with the constant's bits."""
+    d = Signal(unsigned(d_bits))
+
+    def build(m):
+        return list(divmod_unsigned(m, Const(dividend, dividend.bit_length()), d))
+
+    cases = [{"d": b} for b in range(1, 1 << d_bits)]
+    assert [tuple(v) for v in evaluate(build, {"d": d}, cases)] == \
+        [divmod(dividend, c["d"]) for c in cases]

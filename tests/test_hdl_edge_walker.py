@@ -3,11 +3,27 @@ the setup's two divisions per edge and the row unit's additions."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
-from amaranth.hdl import Signal
-from arcshade.hdl.edge_walker import span_bounds, walker_layout, walker_next, walker_start
+import pytest
+from amaranth.hdl import Mux, Signal
+from arcshade.hdl.edge_walker import (
+    _widths,
+    span_bounds,
+    walker_layout,
+    walker_next,
+    walker_start,
+)
 from arcshade.hdl.fixed import fixed_shape
+from arcshade.hdl.triangle_setup import (
+    raster_reversed,
+    sort_vertices,
+    triangle_fields,
+    triangle_layout,
+)
 from arcshade.model.config import PipelineConfig
+from arcshade.model.geometry import EDGE_ENDS
 from arcshade.model.raster import first_row, rasterise
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -15,7 +31,6 @@ from hypothesis import strategies as st
 from .rtl_util import evaluate
 
 CFG = PipelineConfig()
-S = CFG.formats.subpixel_bits
 #: rows walked per triangle: the walkers' carries over several rows
 ROWS = 5
 LIMIT = (1 << (fixed_shape(CFG.formats.coord).width - 1)) - 1
@@ -28,11 +43,12 @@ def oriented(verts) -> np.ndarray:
     return v[[0, 2, 1]] if area < 0 else v
 
 
-def check_walked_rows(triangles):
+def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
     """Each triangle's first ``ROWS`` rows from the walkers (started at its
     first row, then stepped), against the raster: the same ``[lo, hi)``
     wherever either covers a pixel. One simulation for all triangles."""
-    coord = fixed_shape(CFG.formats.coord)
+    s = cfg.formats.subpixel_bits
+    coord = fixed_shape(cfg.formats.coord)
     xs = [Signal(coord, name=f"x{k}") for k in range(3)]
     ys = [Signal(coord, name=f"y{k}") for k in range(3)]
     y_first = Signal(range(-(1 << 13), 1 << 13))
@@ -40,9 +56,9 @@ def check_walked_rows(triangles):
     def build(m):
         walkers = []
         for e in range(3):
-            start = walker_start(m, CFG, (xs[e], ys[e]), (xs[(e + 1) % 3], ys[(e + 1) % 3]),
+            start = walker_start(m, cfg, (xs[e], ys[e]), (xs[(e + 1) % 3], ys[(e + 1) % 3]),
                                  y_first)
-            w = Signal(walker_layout(CFG), name=f"w{e}")
+            w = Signal(walker_layout(cfg), name=f"w{e}")
             m.d.comb += [w[k].eq(v) for k, v in start.items()]
             walkers.append(w)
         state = [(w.bound, w.rem) for w in walkers]
@@ -57,10 +73,10 @@ def check_walked_rows(triangles):
     tris = [oriented(t) for t in triangles]
     cases = [{**{f"x{k}": int(v[k, 0]) for k in range(3)},
               **{f"y{k}": int(v[k, 1]) for k in range(3)},
-              "y_first": int(first_row(v[:, 1].min(), S))} for v in tris]
+              "y_first": int(first_row(v[:, 1].min(), s))} for v in tris]
     results = evaluate(build, inputs, cases)
     for v, got in zip(tris, results, strict=True):
-        ras = rasterise(v[None], 1 << 13, 1 << 13, S)
+        ras = rasterise(v[None], 1 << 13, 1 << 13, s)
         for r in range(min(ROWS, ras.lo.size)):
             lo, hi = got[2 * r], got[2 * r + 1]
             if ras.hi[r] > ras.lo[r] or hi > lo:
@@ -97,3 +113,83 @@ def test_walkers_on_small_flat_and_nearly_flat_triangles(shapes):
         v2 = (v0[0] + d2[0] * 8 + 3, v0[1] + abs(d2[1]) * 8 + 24)
         triangles.append([v0, v1, v2])
     check_walked_rows(triangles)
+
+
+@pytest.mark.parametrize("subpixel_bits", [1, 4, 7])
+def test_walkers_at_the_corners_of_the_coordinate_range(subpixel_bits):
+    """Every triangle of extreme vertices (each coordinate ``-2**c``,
+    ``-2**c + 1``, ``0`` or ``2**c - 1``): the largest differences, edge
+    functions and numerators the walkers' widths must hold, at the smallest,
+    default and largest subpixel precision."""
+    cfg = CFG.replace(formats={"subpixel_bits": subpixel_bits})
+    c = fixed_shape(cfg.formats.coord).width - 1
+    values = (-(1 << c), -(1 << c) + 1, 0, (1 << c) - 1)
+    corners = list(itertools.product(values, values))
+    triangles = [t for t in itertools.combinations(corners, 3)
+                 if len({p[1] for p in t}) > 1 or len({p[0] for p in t}) > 1]
+    check_walked_rows(triangles, cfg)
+
+
+def test_walker_next_is_the_division_of_the_next_numerator():
+    """One row's step, for every divisor below 32 and every pair of
+    remainders: ``(bound, rem)`` after the step is ``divmod(n + delta, d)``
+    of ``n = bound d + rem`` and ``delta = step d + rem_step``, with bounds
+    and steps at both ends of their widths (the carry at ``rem + rem_step
+    == d`` included)."""
+    bound_bits, divisor_bits, step_bits = _widths(CFG)
+    wl = walker_layout(CFG)
+    walker = Signal(wl)
+    bound = Signal(wl["bound"].shape)
+    rem = Signal(wl["rem"].shape)
+
+    def build(m):
+        return list(walker_next(m, walker, bound, rem))
+
+    rng = np.random.default_rng(4)
+    top_step = (1 << (step_bits - 1)) - 1
+    top_bound = (1 << (bound_bits - 1)) - top_step - 2
+    cases, expected = [], []
+    for d in range(1, 32):
+        for r, rs in itertools.product(range(d), range(d)):
+            b = int(rng.choice([-top_bound, top_bound, int(rng.integers(-top_bound, top_bound))]))
+            sq = int(rng.choice([-top_step, top_step, int(rng.integers(-top_step, top_step))]))
+            word = wl.const({"step": sq, "rem_step": rs, "divisor": d}).as_value().value
+            cases.append({"walker": word, "bound": b, "rem": r})
+            expected.append(list(divmod(b * d + r + sq * d + rs, d)))
+    inputs = {"walker": walker, "bound": bound, "rem": rem}
+    assert evaluate(build, inputs, cases) == expected
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.lists(anywhere, min_size=40, max_size=40))
+def test_the_setup_walks_the_rasters_directed_edges(triangles):
+    """The setup's sorted vertices, winding flag and :func:`raster_reversed`
+    give each edge the direction the raster walks it: the three directed
+    edges of the setup are those of the raster's oriented triangle, for
+    either winding and any vertex order."""
+    rec = Signal(triangle_layout(CFG))
+
+    def build(m):
+        x, y, n = sort_vertices(m, CFG, rec)
+        flip = triangle_fields(m, CFG, x, y, n, 1 << 13)["flip"]
+        out = []
+        for e, (t, b) in enumerate(EDGE_ENDS.tolist()):
+            rev = raster_reversed(e, flip)
+            out += [Mux(rev, x[b], x[t]), Mux(rev, y[b], y[t]),
+                    Mux(rev, x[t], x[b]), Mux(rev, y[t], y[b])]
+        return out
+
+    cases, expected = [], []
+    for t in triangles:
+        v = np.asarray(t, dtype=np.int64)
+        word = triangle_layout(CFG).const(
+            {"v": [{"x": int(p[0]), "y": int(p[1])} for p in v]}).as_value().value
+        cases.append({"rec": word})
+        o = oriented(v)
+        area = (o[1, 0] - o[0, 0]) * (o[2, 1] - o[0, 1]) - (o[1, 1] - o[0, 1]) * (o[2, 0] - o[0, 0])
+        edges = {(tuple(o[k]), tuple(o[(k + 1) % 3])) for k in range(3)}
+        expected.append(edges if area != 0 else None)
+    for got, want in zip(evaluate(build, {"rec": rec}, cases), expected, strict=True):
+        if want is not None:  # a degenerate triangle has no inside to orient by
+            assert {((got[4 * e], got[4 * e + 1]), (got[4 * e + 2], got[4 * e + 3]))
+                    for e in range(3)} == want
