@@ -10,6 +10,7 @@ the RTL and the golden model cannot drift apart.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 from amaranth.hdl import (
@@ -25,6 +26,8 @@ from amaranth.hdl import (
 )
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
+from .stages import active
+
 __all__ = ["WORD_BITS", "node", "fixed_shape", "shift_round", "add_shift_round", "ShiftAmount",
            "shift_left", "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
 
@@ -36,15 +39,36 @@ WORD_BITS = 64
 
 
 def node(m: Module, expr, shape=None, name=None) -> Signal:
-    """``expr`` as a combinational signal: keeps expressions shallow."""
+    """``expr`` as a combinational signal: keeps expressions shallow.
+
+    Unnamed, it is named after the function that forms it (``arc_start``,
+    ``divmod_unsigned``), so that the cells yosys maps it to, and the steps
+    of nextpnr's critical path through them, say which operation they are.
+    """
     expr = Value.cast(expr)
     if shape is None:
         shape = expr.shape()
         if shape.width > WORD_BITS:
             shape = signed(WORD_BITS) if shape.signed else unsigned(WORD_BITS)
+    if name is None:
+        name = _caller_name()
+    stages = active()
+    if stages is not None:  # a pipelined block: the node goes into its stage
+        return stages.node(m, expr, shape, name)
     s = Signal(shape, name=name)
     m.d.comb += s.eq(expr)
     return s
+
+
+#: functions that only wrap :func:`node`: a node is named after their caller
+_WRAPPERS = frozenset({"node", "lane", "diff"})
+
+
+def _caller_name() -> str:
+    frame = sys._getframe(2)
+    while frame.f_code.co_name in _WRAPPERS and frame.f_back is not None:
+        frame = frame.f_back
+    return frame.f_code.co_name.strip("<>")
 
 
 def fixed_shape(fmt: FixedFormat) -> Shape:

@@ -12,6 +12,7 @@ from .records import pixel_layout, span_start_layout
 from .row_unit import RowUnit
 from .shading_unit import ShadingUnit
 from .span_recurrence import SpanRecurrence
+from .stages import pipelined
 from .timed_queue import TimedQueue
 from .triangle_setup import (
     EDGE_CYCLES,
@@ -78,17 +79,22 @@ class TriangleSetup(wiring.Component):
                               "needs at least 2 (the setup's input register)")
         m = Module()
         cycles = EDGE_CYCLES if self.shares_edges else 1
+        # the logic's pipeline stages: the latency left after the input
+        # register and the edge cycles, less the cycle the queue takes
+        depth = t.setup_cycles - cycles - 1
+        # an accepted triangle is written into the queue at once, and its
+        # record `cycles + depth` cycles later, when the logic has formed it
         m.submodules.queue = queue = TimedQueue(setup_layout(cfg), t.setup_queue,
-                                                t.setup_cycles - cycles, free_on_read=True)
+                                                t.setup_cycles, free_on_read=True,
+                                                late=cycles + depth)
         held = Signal(triangle_layout(cfg))
-        pending = Signal()  # `held` is not yet written into the queue
+        pending = Signal()  # the edge cycles of `held` are running
         step = Signal(range(cycles))  # cycles since it was accepted, less one
-        write = Signal()
         si = t.setup_interval
         cool = Signal(range(max(si, 2)))
         m.d.comb += [
-            self.i.ready.eq((cool == 0) & (queue.level + pending < t.setup_queue)),
-            write.eq(pending & (step == cycles - 1)),
+            queue.i.valid.eq(self.i.valid & (cool == 0)),
+            self.i.ready.eq((cool == 0) & queue.i.ready),
         ]
         take = self.i.valid & self.i.ready
         with m.If(take):
@@ -96,17 +102,18 @@ class TriangleSetup(wiring.Component):
         with m.Else():
             with m.If(cool != 0):
                 m.d.sync += cool.eq(cool - 1)
-            with m.If(write):
+            with m.If(step == cycles - 1):
                 m.d.sync += pending.eq(0)
             with m.Elif(pending):
                 m.d.sync += step.eq(step + 1)
 
-        if self.shares_edges:
-            record = shared_triangle_setup(m, cfg, held, step, pending, self.height)
-        else:
-            record = triangle_setup(m, cfg, held, self.height)
-        # the queue always has room for `held`: it was counted when accepted
-        m.d.comb += [queue.i.valid.eq(write), *assign(queue.i.payload, record)]
+        def logic(lm):
+            if self.shares_edges:
+                return shared_triangle_setup(lm, cfg, held, step, pending, self.height)
+            return triangle_setup(lm, cfg, held, self.height)
+
+        m.submodules.logic, record, _ = pipelined(logic, depth)
+        m.d.comb += assign(queue.late_payload, record)
         wiring.connect(m, queue.o, wiring.flipped(self.o))
         return m
 
@@ -144,15 +151,12 @@ class Pipeline(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        cfg, t = self.cfg, self.cfg.timing
+        cfg = self.cfg
         m.submodules.setup = setup = TriangleSetup(cfg, self.height)
         m.submodules.rows = rows = RowUnit(cfg, self.width, self.height)
-        m.submodules.row_queue = rq = TimedQueue(span_start_layout(cfg), t.row_fifo,
-                                                 t.row_latency - 1, free_on_read=False)
         wiring.connect(m, wiring.flipped(self.i), setup.i)
         wiring.connect(m, setup.o, rows.i)
-        wiring.connect(m, rows.o, rq.i)
-        pixel_units(m, cfg, rq.o, wiring.flipped(self.o))
+        pixel_units(m, cfg, rows.o, wiring.flipped(self.o))
         return m
 
 

@@ -12,6 +12,8 @@ from .arc import ArcLogic
 from .edge_walker import span_bounds, walker_layout, walker_next
 from .fixed import node
 from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
+from .stages import active, pipelined
+from .timed_queue import TimedQueue
 from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
 
 __all__ = ["RowUnit"]
@@ -27,11 +29,14 @@ class RowUnit(wiring.Component):
     normals from their recurrences, and forms the span's first normal, first
     step, first ``2p`` values and phase states, as the golden model does.
 
-    Timing (with ``o.ready`` high): a triangle is taken in a cycle when it is
-    offered and the previous triangle's last row was issued at least
-    ``row_interval`` cycles before (one cycle, for a triangle without rows);
-    its row 0 is issued in that cycle, later rows every ``row_interval``
-    cycles. A row with visible pixels is issued only when ``o.ready``.
+    Timing: a triangle is taken in a cycle when it is offered and the
+    previous triangle's last row was issued at least ``row_interval`` cycles
+    before (one cycle, for a triangle without rows); its row 0 is issued in
+    that cycle, later rows every ``row_interval`` cycles. A row with visible
+    pixels is issued only when the span-start queue (``row_fifo`` entries)
+    has room, and its span start is offered on ``o`` ``row_latency`` cycles
+    after it was issued; its arithmetic runs in a pipeline that takes all
+    but two of those cycles (:class:`RowLogic`).
 
     Parameters
     ----------
@@ -103,19 +108,26 @@ class RowUnit(wiring.Component):
 
         # -- the row's arithmetic, in a block of its own (it changes only
         # when the row does)
-        m.submodules.logic = logic = RowLogic(cfg, self.width)
+        # the record comes `depth` cycles after its row is issued, when the
+        # queue's entry for it is due a cycle after that
+        depth = cfg.timing.row_latency - 2
+        m.submodules.queue = queue = TimedQueue(span_start_layout(cfg), cfg.timing.row_fifo,
+                                                cfg.timing.row_latency - 1, free_on_read=False,
+                                                late=depth)
+        wiring.connect(m, queue.o, wiring.flipped(self.o))
+        m.submodules.logic = logic = RowLogic(cfg, self.width, depth)
         m.d.comb += [logic.tri.eq(tri), logic.r.eq(r_now)]
         m.d.comb += [logic.bounds[e].eq(walk_now[e][0]) for e in range(3)]
         for e in range(3):
             m.d.comb += [logic.edge_n[e][i].eq(now_n[e][0][i]) for i in range(LANES)]
         short_is_1 = logic.short_is_1
         visible = logic.visible
-        m.d.comb += self.o.payload.eq(logic.record)
+        m.d.comb += queue.late_payload.eq(logic.record)
 
         issue = Signal()
         m.d.comb += [
-            self.o.valid.eq(has_row & visible),
-            issue.eq(has_row & (~visible | self.o.ready)),
+            queue.i.valid.eq(has_row & visible),
+            issue.eq(has_row & (~visible | queue.i.ready)),
         ]
 
         # -- state updates --------------------------------------------------
@@ -205,20 +217,30 @@ class RowUnit(wiring.Component):
 
 
 class RowLogic(wiring.Component):
-    """The arithmetic of one row (combinational): the raster's span, the
-    active edges, the offsets and the span start.
+    """The arithmetic of one row: the raster's span and the active edges, at
+    once, and the offsets and the span start, in a pipeline of ``depth``
+    stages (:func:`~arcshade.hdl.stages.pipelined`): ``record`` is that of
+    the row whose inputs came ``depth`` cycles before.
+
+    Parameters
+    ----------
+    cfg : PipelineConfig
+    width : the screen's
+    depth : the record's latency in cycles
 
     Members
     -------
     tri : ``In(setup_layout(cfg))``; r : ``In(unsigned(ROW_BITS))`` the row
     bounds : ``In`` the three edge walkers' bounds at the row
     edge_n : ``In`` the three edges' normals at the row
-    record : ``Out(span_start_layout(cfg))``; visible, short_is_1 : ``Out(1)``
+    record : ``Out(span_start_layout(cfg))``, ``depth`` cycles later
+    visible, short_is_1 : ``Out(1)``, in the cycle of the inputs
     """
 
-    def __init__(self, cfg: PipelineConfig, width: int):
+    def __init__(self, cfg: PipelineConfig, width: int, depth: int = 0):
         self.cfg = cfg
         self.width = width
+        self.depth = depth
         st = state_format(cfg)
         super().__init__({
             "tri": In(setup_layout(cfg)),
@@ -232,6 +254,19 @@ class RowLogic(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
+        at_once = {}
+
+        def logic(lm):
+            return self.row_logic(lm, at_once)
+
+        m.submodules.stages, record, _ = pipelined(logic, self.depth)
+        m.d.comb += [assign(self.record, record), self.visible.eq(at_once["visible"]),
+                     self.short_is_1.eq(at_once["short_is_1"])]
+        return m
+
+    def row_logic(self, m: Module, at_once: dict) -> dict:
+        """The record's values, built into ``m``; ``visible`` and
+        ``short_is_1`` into ``at_once``, in stage 0."""
         cfg = self.cfg
         f = cfg.formats
         p = cfg.method.lookahead
@@ -239,22 +274,20 @@ class RowLogic(wiring.Component):
         one, half = 1 << s, (1 << s) >> 1
         al = ArcLogic(m, cfg)
 
-        # -- the row: geometry -------------------------------------------
+        # -- the row: geometry, at once (the row's handshake needs it) -----
         tri = self.tri
-        y = node(m, tri.first_row + self.r)
-        py = node(m, y * one + half)
-        lo, hi = span_bounds(m, [tri.edges[e].walk for e in range(3)],
-                             [self.bounds[e] for e in range(3)])
-        w = self.width
-        x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
-        x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))
-        visible = node(m, (y >= 0) & (x1 > x0))
-        m.d.comb += self.visible.eq(visible)
-
-        # -- the two active edges ------------------------------------------
-        upper_part = py < tri.mid_y
-        short_is_1 = node(m, upper_part)
-        m.d.comb += self.short_is_1.eq(short_is_1)
+        with active().at_once():
+            y = node(m, tri.first_row + self.r)
+            py = node(m, y * one + half)
+            lo, hi = span_bounds(m, [tri.edges[e].walk for e in range(3)],
+                                 [self.bounds[e] for e in range(3)])
+            w = self.width
+            x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
+            x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))
+            visible = node(m, (y >= 0) & (x1 > x0))
+            # -- the two active edges --------------------------------------
+            short_is_1 = node(m, py < tri.mid_y)
+        at_once.update(visible=visible, short_is_1=short_is_1)
 
         def short_of(values):
             return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
@@ -302,11 +335,8 @@ class RowLogic(wiring.Component):
             n0, d1 = al.project(n0, words), al.project(d1, words)
         c1, cp = al.recurrence_coefficients(k)
         init, phase = al.prologue(n0, d1, c1)
-        record = {
+        return {
             "tri": tri.tri, "y": y, "x": lo, "steps": Mux(visible, x1 - lo, 0),
             "hidden": x0 - lo, "init": init, "phase": phase,
             "coef": al.prepare(cp if p > 1 else c1),
         }
-        m.d.comb += assign(self.record, record)
-
-        return m

@@ -18,10 +18,11 @@ class TimedQueue(wiring.Component):
     cycle it was written in.
 
     It stands for a stage of fixed latency and bounded capacity: the setup
-    unit (latency ``setup_cycles - 3`` behind its input register and edge
-    cycles, or ``setup_cycles - 1`` when it forms the edges at once;
-    ``setup_queue`` triangles in flight) and the row unit's span-start
-    queue (latency ``row_latency - 1``, ``row_fifo`` entries).
+    unit (latency ``setup_cycles``, ``setup_queue`` triangles in flight) and
+    the row unit's span-start queue (latency ``row_latency - 1``,
+    ``row_fifo`` entries). The stage's logic may form an entry's payload
+    some cycles after the entry is written (``late``): the entry is counted,
+    and timed, from its write, as if its payload had come with it.
 
     Parameters
     ----------
@@ -30,28 +31,35 @@ class TimedQueue(wiring.Component):
     delay : cycles from write to read, ``>= 1``
     free_on_read : ``i.ready`` counts an entry read in the same cycle as
         free (a new entry may be written in the cycle an old one leaves)
+    late : cycles after its write that an entry's payload is taken from
+        ``late_payload``, ``< delay`` (0: from ``i.payload``, with the write)
 
     Members
     -------
     i : ``In(stream.Signature(layout))``
     o : ``Out(stream.Signature(layout))``
-    level : ``Out(range(depth + 1))`` -- entries held, less one read in this
-        cycle: a stage in front of the queue that writes some cycles after
-        it accepts counts its pending entry against ``depth - level``
+    late_payload : ``In(layout)``, with ``late`` -- the payload of the entry
+        written ``late`` cycles before
     """
 
-    def __init__(self, layout, depth: int, delay: int, free_on_read: bool):
+    def __init__(self, layout, depth: int, delay: int, free_on_read: bool, late: int = 0):
         if depth < 1 or delay < 1:
             raise ValueError("a TimedQueue needs depth >= 1 and delay >= 1")
+        if not 0 <= late < delay:
+            raise ValueError(f"a TimedQueue's payload may come at most delay - 1 = {delay - 1} "
+                             f"cycles after its write, not {late}")
         self.layout = layout
         self.depth = depth
         self.delay = delay
         self.free_on_read = free_on_read
-        super().__init__({
+        self.late = late
+        members = {
             "i": In(stream.Signature(layout)),
             "o": Out(stream.Signature(layout)),
-            "level": Out(range(depth + 1)),
-        })
+        }
+        if late:
+            members["late_payload"] = In(layout)
+        super().__init__(members)
 
     def elaborate(self, platform):
         m = Module()
@@ -71,9 +79,8 @@ class TimedQueue(wiring.Component):
             self.o.payload.eq(data[head]),
             read.eq(self.o.valid & self.o.ready),
         ]
-        m.d.comb += self.level.eq(count - read)
         if self.free_on_read:
-            m.d.comb += self.i.ready.eq(self.level < depth)
+            m.d.comb += self.i.ready.eq(count - read < depth)
         else:
             m.d.comb += self.i.ready.eq(count < depth)
         m.d.comb += write.eq(self.i.valid & self.i.ready)
@@ -82,8 +89,20 @@ class TimedQueue(wiring.Component):
             return Mux(ptr == depth - 1, 0, ptr + 1)
 
         with m.If(write):
-            m.d.sync += [data[tail].eq(self.i.payload), due[tail].eq(now + self.delay),
-                         tail.eq(following(tail))]
+            m.d.sync += [due[tail].eq(now + self.delay), tail.eq(following(tail))]
+        if self.late:
+            # the slots written 1 .. late cycles ago, and whether they were
+            slots = [(Signal(name=f"wrote_{k}"), Signal(range(depth), name=f"slot_{k}"))
+                     for k in range(self.late)]
+            m.d.sync += [slots[0][0].eq(write), slots[0][1].eq(tail)]
+            for (w, s), (w_prev, s_prev) in zip(slots[1:], slots, strict=False):
+                m.d.sync += [w.eq(w_prev), s.eq(s_prev)]
+            wrote, slot = slots[-1]
+            with m.If(wrote):
+                m.d.sync += data[slot].eq(self.late_payload)
+        else:
+            with m.If(write):
+                m.d.sync += data[tail].eq(self.i.payload)
         with m.If(read):
             m.d.sync += head.eq(following(head))
         m.d.sync += count.eq(count + write - read)

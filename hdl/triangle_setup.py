@@ -14,6 +14,7 @@ from .edge_walker import walker_layout, walker_start
 from .fixed import fixed_shape, node
 from .records import LANES, TRI_BITS, coef_layout, diff_format, lanes_of, state_format
 from .scaled import EXP_BITS, SValue
+from .stages import aligned, in_last_stage
 
 __all__ = [
     "EDGE_CYCLES",
@@ -262,7 +263,9 @@ def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
     a cycle with ``enable`` and ``step == e`` it forms edge ``e``, keeping
     edges 0 and 1 in registers. In the cycle with ``step == 2`` the dict
     holds the whole record, edge 2 as it is formed, provided ``rec`` held
-    still since ``step`` was 0."""
+    still since ``step`` was 0. Within :class:`~arcshade.hdl.stages.Stages`
+    each of those cycles comes the pipeline's depth later, and so does the
+    record."""
     x, y, n = sort_vertices(m, cfg, rec)
     out = triangle_fields(m, cfg, x, y, n, height)
 
@@ -275,14 +278,18 @@ def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
     edge, chord = edge_setup(m, cfg, top, bot, raster_reversed(step, out["flip"]),
                              out["first_row"])
     flag = node(m, needs_subdivision(cfg, chord))
+    # the edge, and the cycle it was started in, as they leave the pipeline
+    out, edge, flag, step, enable, tri = aligned(
+        [out, edge, flag, node(m, step), node(m, enable), node(m, rec.tri)])
     kept = [Signal(edge_layout(cfg), name=f"edge_{e}") for e in range(EDGE_CYCLES - 1)]
     flagged = Signal()  # an earlier edge of this triangle needs subdivision
+    in_last_stage(*(Value.cast(k) for k in kept), flagged)
     for e, reg in enumerate(kept):
         with m.If(enable & (step == e)):
             m.d.sync += assign(reg, edge)
     with m.If(enable):
         m.d.sync += flagged.eq(flag | ((step != 0) & flagged))
-    out.update(tri=rec.tri, edges=[*kept, edge], subdivide=flagged | flag)
+    out.update(tri=tri, edges=[*kept, edge], subdivide=flagged | flag)
     return out
 
 

@@ -172,30 +172,46 @@ def _readable(cell: str) -> str:
     return cell
 
 
+#: the kinds of cell a path's logic steps pass, by the mapped cell's name
+PATH_KINDS = (("multiplier", "MULT18X18D"), ("carry", "CCU2C"), ("lut", ""))
+
+
 def _critical_path(report: dict) -> dict:
-    """The worst path of nextpnr's report: its ends, delays and depth."""
+    """The worst path of nextpnr's report: its ends, delays and depth, the
+    delay by kind of cell (multipliers, carry chains, LUTs), and the
+    operations it passes (the logic's signal names, which
+    :func:`arcshade.hdl.fixed.node` gives the forming function's name)."""
     paths = report.get("critical_paths") or []
     if not paths:
         return {}
     steps = paths[0].get("path", [])
     if not steps:
         return {}
-    kinds = {}
-    for s in steps:
-        kinds[s.get("type")] = kinds.get(s.get("type"), 0.0) + s.get("delay", 0.0)
+    kinds, by_cell = {}, {name: {"steps": 0, "ns": 0.0} for name, _ in PATH_KINDS}
     through = []
     for s in steps:
-        name = _readable(s.get("to", {}).get("cell", "?"))
-        if s.get("type") == "logic" and (not through or through[-1] != name):
+        kinds[s.get("type")] = kinds.get(s.get("type"), 0.0) + s.get("delay", 0.0)
+        if s.get("type") != "logic":
+            continue
+        cell = s.get("to", {}).get("cell", "?")
+        kind = next(name for name, key in PATH_KINDS if key in cell)
+        by_cell[kind]["steps"] += 1
+        by_cell[kind]["ns"] += s.get("delay", 0.0)
+        name = _readable(cell).rsplit(".", 1)[-1]
+        if name and (not through or through[-1] != name):
             through.append(name)
+    end = _readable(steps[-1]["to"]["cell"])
+    if not end.rsplit(".", 1)[-1]:  # a register yosys named itself: the net it captures
+        end = next((s["net"] for s in reversed(steps) if s.get("net")), end)
     return {
         "from": _readable(steps[0]["from"]["cell"]),
-        "to": _readable(steps[-1]["to"]["cell"]),
+        "to": end,
         "delay_ns": round(sum(kinds.values()), 3),
         "logic_ns": round(kinds.get("logic", 0.0), 3),
         "routing_ns": round(kinds.get("routing", 0.0), 3),
         "logic_levels": sum(1 for s in steps if s.get("type") == "logic"),
-        "through": through[:20],
+        "by_cell": {k: {"steps": v["steps"], "ns": round(v["ns"], 3)} for k, v in by_cell.items()},
+        "through": through[:60],
     }
 
 
@@ -382,6 +398,8 @@ def summary_lines(rec: dict) -> list[str]:
         lines.append(f"critical path {cp['delay_ns']} ns ({cp['logic_levels']} logic levels, "
                      f"{cp['logic_ns']} ns logic, {cp['routing_ns']} ns routing): "
                      f"{cp['from']} -> {cp['to']}")
+        if cp.get("through"):
+            lines.append("  through " + " -> ".join(cp["through"]))
     return lines
 
 

@@ -50,32 +50,46 @@ def pattern(seed, cycles, p_valid, p_ready):
     return [(rng.random() < p_valid, rng.random() < p_ready) for _ in range(cycles)]
 
 
-@pytest.mark.parametrize("depth, delay, free_on_read", [
-    (1, 1, True), (1, 3, False), (2, 1, False), (3, 5, True), (4, 2, True)])
-def test_timed_queue_matches_the_reference(depth, delay, free_on_read):
-    dut = TimedQueue(unsigned(8), depth, delay, free_on_read)
+@pytest.mark.parametrize("depth, delay, free_on_read, late", [
+    (1, 1, True, 0), (1, 3, False, 0), (2, 1, False, 0), (3, 5, True, 0), (4, 2, True, 0),
+    (1, 3, True, 2), (3, 5, True, 4), (4, 6, False, 3), (2, 2, False, 1)])
+def test_timed_queue_matches_the_reference(depth, delay, free_on_read, late):
+    """``late``: each entry's payload comes ``late`` cycles after its write,
+    on ``late_payload``; the queue offers the same entries in the same
+    cycles as one written with its payload."""
+    dut = TimedQueue(unsigned(8), depth, delay, free_on_read, late=late)
     ref = ReferenceQueue(depth, delay, free_on_read)
-    steps = pattern(depth * 10 + delay, 300, 0.6, 0.5)
+    steps = pattern(depth * 10 + delay + late, 300, 0.6, 0.5)
     mismatches = []
 
     async def tb(ctx):
         value = 0
+        written = []  # the payload of each cycle's write, or None
         for now, (valid, ready) in enumerate(steps):
             ctx.set(dut.i.valid, valid)
-            ctx.set(dut.i.payload, value)
+            ctx.set(dut.i.payload, value if not late else 0)
+            if late:
+                back = written[now - late] if now >= late else None
+                ctx.set(dut.late_payload, 0 if back is None else back)
             ctx.set(dut.o.ready, ready)
-            want_valid, read, level, i_ready, head = ref.outputs(now, ready)
-            got = (ctx.get(dut.o.valid), ctx.get(dut.level), ctx.get(dut.i.ready))
-            if got != (want_valid, level, i_ready) or \
+            want_valid, read, _, i_ready, head = ref.outputs(now, ready)
+            got = (ctx.get(dut.o.valid), ctx.get(dut.i.ready))
+            if got != (want_valid, i_ready) or \
                     (want_valid and ctx.get(dut.o.payload) != head):
-                mismatches.append((now, got, (want_valid, level, i_ready)))
+                mismatches.append((now, got, (want_valid, i_ready)))
             write = valid and i_ready
             ref.step(now, read, write, value)
+            written.append(value if write else None)
             value = (value + write) & 0xFF
             await ctx.tick()
 
     run_clocked(dut, tb)
     assert mismatches == []
+
+
+def test_a_payload_may_not_come_after_its_entry_is_due():
+    with pytest.raises(ValueError, match="at most delay - 1 = 2 cycles after its write, not 3"):
+        TimedQueue(unsigned(8), 2, 3, True, late=3)
 
 
 @pytest.mark.parametrize("interval", [1, 2, 3, 4])

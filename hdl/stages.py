@@ -1,0 +1,334 @@
+"""Pipeline stages cut into combinational logic by an estimate of its delay.
+
+The setup and the row unit form each record with one deep block of
+combinational logic (divisions, square roots, the arc start's series), and
+the cycle model gives each a latency of many cycles (``setup_cycles``,
+``row_latency``). :class:`Stages` spends that latency on registers: while
+it is active, every :func:`arcshade.hdl.fixed.node` is placed in a stage,
+the first whose logic the node's delay, added to that of its inputs, keeps
+within a budget; its inputs from earlier stages are read through delay
+registers. The block becomes a pipeline that takes an input every cycle and
+gives its result ``depth`` cycles later, with the same integers.
+
+The delay of an expression is estimated from its operators and widths
+(:func:`logic_ns`), in nanoseconds of an ECP5 with its routing: a LUT level,
+a carry chain, an 18 x 18 multiplier. It only has to rank paths; nextpnr
+measures the result (``docs/synthesis.md``).
+
+The registers have no enable and no reset: a stage holds whatever entered
+it a cycle before, so the block is exact for inputs that change in any
+cycle, and whoever reads its outputs reads them ``depth`` cycles after the
+inputs they belong to.
+"""
+
+from __future__ import annotations
+
+import math
+from contextlib import contextmanager
+
+from amaranth.hdl import Const, Module, Signal, Value, unsigned
+from amaranth.hdl._ast import Concat, Operator, Part, Slice, SwitchValue
+from amaranth.hdl._xfrm import ValueTransformer
+
+__all__ = ["Stages", "active", "aligned", "pipelined", "in_last_stage", "logic_ns", "MIN_STAGE_NS"]
+
+#: a LUT level with the routing into it
+LUT_NS = 1.5
+#: a carry chain's entry, and each bit it runs through
+CARRY_NS, CARRY_BIT_NS = 1.5, 0.08
+#: an 18 x 18 multiplier with the routing to and from it
+MULT_NS = 6.0
+#: the operand width one multiplier takes
+MULT_BITS = 18
+
+#: the least estimated delay a stage is given: about the period of a bare
+#: registered multiplier on the device, which no stage could beat
+MIN_STAGE_NS = 6.0
+
+_active: list[Stages] = []
+
+
+def active() -> Stages | None:
+    """The innermost active :class:`Stages`, or None."""
+    return _active[-1] if _active else None
+
+
+def _carry(width: int) -> float:
+    return CARRY_NS + CARRY_BIT_NS * width
+
+
+def _levels(width: int, fan_in: int) -> int:
+    return max(1, math.ceil(math.log(max(width, 2), fan_in)))
+
+
+def _operator_ns(v: Operator) -> float:
+    op = v.operator
+    widths = [len(o) for o in v.operands]
+    w = max(widths)
+    if op in ("u", "s"):
+        return 0.0
+    if op in ("+", "-", "<", "<=", ">", ">="):
+        return _carry(w)
+    if op == "*":
+        a, b = widths
+        if min(a, b) <= 2:
+            return _carry(max(a, b))
+        tiles = math.ceil(a / (MULT_BITS - 1)) * math.ceil(b / (MULT_BITS - 1))
+        # several tiles sum their partial products in an adder tree
+        return MULT_NS + _carry(a + b) * math.ceil(math.log2(tiles)) if tiles > 1 else MULT_NS
+    if op in ("==", "!="):
+        return LUT_NS * _levels(w, 2)
+    if op in ("b", "r|", "r&", "r^"):
+        return LUT_NS * _levels(w, 4)
+    if op in ("<<", ">>"):
+        shift = v.operands[1]
+        return 0.0 if isinstance(shift, Const) else LUT_NS * len(shift)
+    if op in ("&", "|", "^", "~"):
+        return LUT_NS / 2
+    return _carry(w)  # division and the rest: at least a carry chain
+
+
+def logic_ns(value, arrival) -> float:
+    """The estimated delay of ``value`` from its signals, whose own arrival
+    (ns into the stage) ``arrival(signal)`` gives."""
+    v = Value.cast(value)
+    if isinstance(v, Const):
+        return 0.0
+    if isinstance(v, Signal):
+        return arrival(v)
+    if isinstance(v, Slice):
+        return logic_ns(v.value, arrival)
+    if isinstance(v, Concat):
+        return max((logic_ns(p, arrival) for p in v.parts), default=0.0)
+    if isinstance(v, Part):
+        return max(logic_ns(v.value, arrival), logic_ns(v.offset, arrival)) + \
+            LUT_NS * len(v.offset)
+    if isinstance(v, SwitchValue):
+        test = logic_ns(v.test, arrival)
+        cases = max((logic_ns(c, arrival) for _, c in v.cases if c is not None), default=0.0)
+        return max(test, cases) + LUT_NS * _levels(len(v.cases), 2)
+    if isinstance(v, Operator):
+        return max(logic_ns(o, arrival) for o in v.operands) + _operator_ns(v)
+    raise TypeError(f"no delay estimate for {type(v).__name__}")
+
+
+def _signals(value, out: dict) -> dict:
+    """The signals ``value`` reads, by id."""
+    v = Value.cast(value)
+    if isinstance(v, Signal):
+        out[id(v)] = v
+    elif isinstance(v, Slice):
+        _signals(v.value, out)
+    elif isinstance(v, Concat):
+        for p in v.parts:
+            _signals(p, out)
+    elif isinstance(v, Part):
+        _signals(v.value, out)
+        _signals(v.offset, out)
+    elif isinstance(v, SwitchValue):
+        _signals(v.test, out)
+        for _, c in v.cases:
+            if c is not None:
+                _signals(c, out)
+    elif isinstance(v, Operator):
+        for o in v.operands:
+            _signals(o, out)
+    return out
+
+
+class _Substitute(ValueTransformer):
+    """Reads of signals from stages before ``stage`` through their delay
+    registers: of the bits read only (a field of a record, not the record)."""
+
+    def __init__(self, stages: Stages, stage: int):
+        self.stages = stages
+        self.stage = stage
+
+    def on_Signal(self, value):
+        if self.stages._stage(value) == self.stage:
+            return value
+        return self.stages._copy(value, 0, len(value), self.stage)
+
+    def on_Slice(self, value):
+        inner = value.value
+        if isinstance(inner, Signal) and self.stages._stage(inner) != self.stage:
+            return self.stages._copy(inner, value.start, value.stop, self.stage)
+        return super().on_Slice(value)
+
+
+class Stages:
+    """Registers cut into the logic that :func:`~arcshade.hdl.fixed.node`
+    forms while this is active (``with stages:``).
+
+    Parameters
+    ----------
+    m : the module whose ``sync`` domain holds the registers
+    budget_ns : the estimated delay one stage may hold (``math.inf``: no
+        registers, the block as it was)
+
+    Attributes
+    ----------
+    depth : the latest stage any node is in: the pipeline's latency so far
+    registers : bits of the delay registers placed
+    longest_ns : the longest estimated path within a stage
+    """
+
+    def __init__(self, m: Module, budget_ns: float):
+        self.m = m
+        self.budget = budget_ns
+        self.depth = 0
+        self.registers = 0
+        self.longest_ns = 0.0
+        self._where: dict[int, tuple[Signal, int, float]] = {}  # id -> (signal, stage, ns)
+        self._copies: dict[tuple[int, int], Signal] = {}
+        self._at_once = False
+
+    def __enter__(self):
+        _active.append(self)
+        return self
+
+    def __exit__(self, *exc):
+        _active.remove(self)
+
+    def _stage(self, sig: Signal) -> int:
+        entry = self._where.get(id(sig))
+        return entry[1] if entry else 0
+
+    def _copy(self, sig: Signal, start: int, stop: int, stage: int) -> Value:
+        """Bits ``start:stop`` of ``sig`` as seen in ``stage``: through
+        ``stage - own`` registers."""
+        whole = (start, stop) == (0, len(sig))
+        if stage == self._stage(sig):
+            return sig if whole else sig[start:stop]
+        key = (id(sig), start, stop, stage)
+        if key not in self._copies:
+            prev = self._copy(sig, start, stop, stage - 1)
+            shape = sig.shape() if whole else unsigned(stop - start)
+            reg = Signal(shape, name=f"{sig.name}_s{stage}")
+            self.m.d.sync += reg.eq(prev)
+            self.registers += stop - start
+            self._copies[key] = reg
+            self._where[id(reg)] = (reg, stage, 0.0)
+        return self._copies[key]
+
+    def node(self, m: Module, expr: Value, shape, name: str) -> Signal:
+        """``expr`` as a signal in the first stage that holds it."""
+        reads = list(_signals(expr, {}).values())
+        stage = max((self._stage(s) for s in reads), default=0)
+
+        def arrival(s):
+            entry = self._where.get(id(s))
+            return entry[2] if entry and entry[1] == stage else 0.0
+
+        ns = logic_ns(expr, arrival)
+        if self._at_once:
+            if stage:
+                raise ValueError(f"{name}: logic that must be formed at once reads stage {stage}")
+        elif ns > self.budget and any(arrival(s) > 0 for s in reads):
+            # it ends too late in this stage: it starts the next one
+            stage += 1
+            ns = logic_ns(expr, lambda s: 0.0)
+        if any(self._stage(s) != stage for s in reads):
+            expr = _Substitute(self, stage).on_value(expr)
+        sig = Signal(shape, name=name)
+        m.d.comb += sig.eq(expr)
+        self._where[id(sig)] = (sig, stage, ns)
+        self.depth = max(self.depth, stage)
+        self.longest_ns = max(self.longest_ns, ns)
+        return sig
+
+    def place(self, sig: Signal, stage: int | None = None) -> Signal:
+        """Say that ``sig``, a register the caller drives from signals of
+        ``stage`` (default: :attr:`depth`), is seen in that stage: nodes
+        that read it read it there."""
+        stage = self.depth if stage is None else stage
+        self._where[id(sig)] = (sig, stage, 0.0)
+        return sig
+
+    @contextmanager
+    def at_once(self):
+        """Nodes formed within stay in stage 0, however deep: logic whose
+        result is needed in the cycle of its inputs (a handshake)."""
+        saved, self._at_once = self._at_once, True
+        try:
+            yield
+        finally:
+            self._at_once = saved
+
+    def signals(self, values):
+        """``values`` (a value, or nested dicts and lists of them) with each
+        expression but a constant made a node (which may deepen the
+        pipeline)."""
+        if isinstance(values, dict):
+            return {k: self.signals(v) for k, v in values.items()}
+        if isinstance(values, (list, tuple)):
+            return [self.signals(v) for v in values]
+        v = Value.cast(values)
+        if isinstance(v, (Const, Signal)):
+            return v
+        return self.node(self.m, v, v.shape(), "aligned")
+
+    def align(self, values, stage: int | None = None):
+        """``values`` (as for :meth:`signals`) as seen in ``stage`` (default:
+        :attr:`depth`, once they are signals): each through the registers
+        that bring it there."""
+        values = self.signals(values)
+        stage = self.depth if stage is None else stage
+
+        def at(v):
+            if isinstance(v, dict):
+                return {k: at(x) for k, x in v.items()}
+            if isinstance(v, list):
+                return [at(x) for x in v]
+            if isinstance(v, Const):
+                return v
+            if self._stage(v) > stage:
+                raise ValueError(f"{v.name} is formed in stage {self._stage(v)}, after {stage}")
+            return self._copy(v, 0, len(v), stage)
+
+        return at(values)
+
+
+def aligned(values):
+    """``values`` as the active :class:`Stages` sees them in its last stage
+    (:meth:`Stages.align`), or as they are when none is active."""
+    stages = active()
+    return values if stages is None else stages.align(values)
+
+
+def in_last_stage(*signals) -> None:
+    """:meth:`Stages.place` of each signal in the active :class:`Stages`'s
+    last stage, if one is active."""
+    stages = active()
+    if stages is not None:
+        for s in signals:
+            stages.place(s)
+
+
+def _scratch() -> Module:
+    m = Module()
+    m._MustUse__silence = True  # a trial build, never elaborated
+    return m
+
+
+def pipelined(build, stages: int):
+    """``build(m)`` (which forms its logic with :func:`~arcshade.hdl.fixed.node`
+    into ``m`` and returns its outputs: values, or nested dicts and lists of
+    them) cut into ``stages + 1`` stages at most, as evenly as the estimate
+    allows and no finer than :data:`MIN_STAGE_NS`: ``(module, outputs,
+    cut)``. The outputs are read exactly ``stages`` cycles after the inputs
+    they belong to (padded with registers where the logic needs fewer);
+    ``cut`` is the :class:`Stages` that placed the registers."""
+    with Stages(_scratch(), math.inf) as probe:
+        build(probe.m)
+    budget = max(MIN_STAGE_NS, probe.longest_ns / (stages + 1))
+    while True:
+        m = _scratch()
+        with Stages(m, budget if stages else math.inf) as cut:
+            out = cut.signals(build(m))
+            if cut.depth <= stages:
+                out = cut.align(out, stages)
+                break
+        budget *= 1.1
+    m._MustUse__silence = False
+    return m, out, cut
