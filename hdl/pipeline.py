@@ -112,7 +112,8 @@ class TriangleSetup(wiring.Component):
                 return shared_triangle_setup(lm, cfg, held, step, pending, self.height)
             return triangle_setup(lm, cfg, held, self.height)
 
-        m.submodules.logic, record, _ = pipelined(logic, depth)
+        m.submodules.logic, record, _ = pipelined(logic, depth,
+                                                   key=("setup", cfg, self.height))
         m.d.comb += assign(queue.late_payload, record)
         wiring.connect(m, queue.o, wiring.flipped(self.o))
         return m

@@ -259,7 +259,8 @@ class RowLogic(wiring.Component):
         def logic(lm):
             return self.row_logic(lm, at_once)
 
-        m.submodules.stages, record, _ = pipelined(logic, self.depth)
+        m.submodules.stages, record, _ = pipelined(logic, self.depth,
+                                                    key=("rows", self.cfg, self.width))
         m.d.comb += [assign(self.record, record), self.visible.eq(at_once["visible"]),
                      self.short_is_1.eq(at_once["short_is_1"])]
         return m
@@ -305,7 +306,10 @@ class RowLogic(wiring.Component):
         def g_at(side_is_long, px):
             ax, ay = edge_field(side_is_long, "ax"), edge_field(side_is_long, "ay")
             dx, dy = edge_field(side_is_long, "dx"), edge_field(side_is_long, "dy")
-            return node(m, dy * (px - ax) - dx * (py - ay)), edge_field(side_is_long, "recip")
+            # a node per operation: the pipeline may cut between them
+            across, down = node(m, px - ax), node(m, py - ay)
+            g = node(m, node(m, dy * across) - node(m, dx * down))
+            return g, edge_field(side_is_long, "recip")
 
         shift = OFFSET_RECIP_BITS - f.offset_frac
         g_l, recip_l = g_at(long_left, lo * one + half)

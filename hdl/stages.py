@@ -311,24 +311,37 @@ def _scratch() -> Module:
     return m
 
 
-def pipelined(build, stages: int):
+#: the budget :func:`pipelined` found, by its caller's key: elaborating the
+#: same block again builds it once
+_budgets: dict = {}
+
+
+def pipelined(build, stages: int, key=None):
     """``build(m)`` (which forms its logic with :func:`~arcshade.hdl.fixed.node`
     into ``m`` and returns its outputs: values, or nested dicts and lists of
     them) cut into ``stages + 1`` stages at most, as evenly as the estimate
     allows and no finer than :data:`MIN_STAGE_NS`: ``(module, outputs,
     cut)``. The outputs are read exactly ``stages`` cycles after the inputs
     they belong to (padded with registers where the logic needs fewer);
-    ``cut`` is the :class:`Stages` that placed the registers."""
-    with Stages(_scratch(), math.inf) as probe:
-        build(probe.m)
-    budget = max(MIN_STAGE_NS, probe.longest_ns / (stages + 1))
+    ``cut`` is the :class:`Stages` that placed the registers.
+
+    The budget comes from a first build without registers (its longest
+    path, over the stages), and grows by a tenth until the cut fits; with
+    ``key`` (hashable: what the logic is built from), it is remembered."""
+    budget = _budgets.get(key) if key is not None else None
+    if budget is None:
+        with Stages(_scratch(), math.inf) as probe:
+            build(probe.m)
+        budget = max(MIN_STAGE_NS, probe.longest_ns / (stages + 1)) if stages else math.inf
     while True:
         m = _scratch()
-        with Stages(m, budget if stages else math.inf) as cut:
+        with Stages(m, budget) as cut:
             out = cut.signals(build(m))
             if cut.depth <= stages:
                 out = cut.align(out, stages)
                 break
         budget *= 1.1
+    if key is not None:
+        _budgets[key] = budget
     m._MustUse__silence = False
     return m, out, cut

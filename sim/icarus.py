@@ -23,6 +23,12 @@ __all__ = ["build", "run", "TIMESCALE"]
 
 #: Amaranth's Verilog carries no timescale; the bench's clock is 10 ns
 TIMESCALE = ("1ns", "1ps")
+#: the language the design is read as. Amaranth's Verilog is Verilog-2005, and
+#: its combinational blocks are made to run at time zero by a register with an
+#: initial value in their sensitivity list, which under SystemVerilog's rules
+#: (the runner's default) raises no event: such a block would stay X until its
+#: inputs first change, and a pipeline register would carry the X on
+GENERATION = "-g2005"
 
 
 def build(cfg: PipelineConfig, width: int, height: int, progress=None) -> Path:
@@ -36,9 +42,10 @@ def build(cfg: PipelineConfig, width: int, height: int, progress=None) -> Path:
         if progress is not None:
             progress("compiling the design with Icarus Verilog")
         get_runner("icarus").build(sources=[verilog], hdl_toplevel=TOP, build_dir=d,
-                                   timescale=TIMESCALE, log_file=d / "build.log")
+                                   timescale=TIMESCALE, build_args=[GENERATION],
+                                   log_file=d / "build.log")
 
-    return cached_dir("icarus", config_key(cfg, width, height), make)
+    return cached_dir("icarus", config_key(cfg, width, height, generation=GENERATION), make)
 
 
 def run(cfg: PipelineConfig, width: int, height: int, records: list[dict], *,
