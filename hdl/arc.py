@@ -9,7 +9,7 @@ three Amaranth values in the state format.
 
 from __future__ import annotations
 
-from amaranth.hdl import Cat, Const, Module, Mux, Value, signed
+from amaranth.hdl import Cat, Const, Module, Mux, Value, signed, unsigned
 from arcshade.model.config import Form, PipelineConfig, SetupFormula
 
 from .fixed import (
@@ -24,7 +24,7 @@ from .fixed import (
 from .records import LANES, SHIFT_BITS, diff_format
 from .scaled import SValue, clamp
 
-__all__ = ["ArcLogic", "LANE_HEADROOM", "dsp_chunks"]
+__all__ = ["ArcLogic", "LANE_HEADROOM", "dsp_chunks", "tiled_product"]
 
 #: integer bits that lane words carry above their format: normals, tangents
 #: and differences are at most 2 in magnitude (a few LSB more after rounding),
@@ -49,6 +49,17 @@ def dsp_chunks(v) -> list:
     top = v[offset:]
     out.append((top.as_signed() if signed_top else top, offset))
     return out
+
+
+def tiled_product(m: Module, a, b) -> Value:
+    """``a * b`` as a node per pair of :func:`dsp_chunks` (one MULT18X18D
+    each, as yosys would split it) and a node that sums them: a pipeline
+    (:mod:`arcshade.hdl.stages`) may cut between the multipliers and the
+    adders joining them."""
+    a, b = Value.cast(a), Value.cast(b)
+    tiles = [node(m, x * y) << (ox + oy) for x, ox in dsp_chunks(a) for y, oy in dsp_chunks(b)]
+    return node(m, sum(tiles), signed(len(a) + len(b)) if a.shape().signed or b.shape().signed
+                else unsigned(len(a) + len(b)))
 
 
 class ArcLogic:

@@ -23,14 +23,14 @@ remainders reach ``d``: ``(n + delta) // d = n // d + delta // d + c``,
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Mux, Value, signed, unsigned
+from amaranth.hdl import Const, Module, Mux, Value, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import PipelineConfig
 
 from .divider import divmod_floor
 from .fixed import fixed_shape, node
 
-__all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "FAR"]
+__all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "covers_screen", "FAR"]
 
 #: the raster's "no bound yet": every walked row of a live triangle crosses a
 #: left and a right edge, whose bounds on its span lie well inside this
@@ -107,3 +107,21 @@ def span_bounds(m: Module, walkers, bounds) -> tuple[Value, Value]:
         hi = node(m, Mux(w.right & (bound < hi), bound, hi))
         flat_out = flat_out | (~w.left & ~w.right & (bound < 0))
     return lo, node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))
+
+
+def covers_screen(m: Module, walkers, bounds, width: int) -> Value:
+    """Whether the interval of :func:`span_bounds`, clipped to ``[0,
+    width)``, holds a pixel, with narrower logic: each bound is clipped
+    first (clipping is monotone, so the clipped greatest bound is the
+    greatest clipped bound), and the clipped bounds compare as words of the
+    screen's width. A row's handshake waits for this, not for the interval."""
+    narrow = unsigned(max(width, 1).bit_length())
+    lo, hi = Const(0, narrow), Const(width, narrow)
+    flat_out = Value.cast(0)
+    for w, bound in zip(walkers, bounds, strict=True):
+        bound = Value.cast(bound)
+        clipped = node(m, Mux(bound < 0, 0, Mux(bound > width, width, bound)), narrow)
+        lo = node(m, Mux(w.left & (clipped > lo), clipped, lo))
+        hi = node(m, Mux(w.right & (clipped < hi), clipped, hi))
+        flat_out = flat_out | (~w.left & ~w.right & (bound < 0))
+    return node(m, ~flat_out & (hi > lo))

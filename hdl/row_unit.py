@@ -8,8 +8,8 @@ from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 
-from .arc import ArcLogic
-from .edge_walker import span_bounds, walker_layout, walker_next
+from .arc import ArcLogic, tiled_product
+from .edge_walker import covers_screen, span_bounds, walker_layout, walker_next
 from .fixed import node
 from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
 from .stages import active, pipelined
@@ -275,20 +275,22 @@ class RowLogic(wiring.Component):
         one, half = 1 << s, (1 << s) >> 1
         al = ArcLogic(m, cfg)
 
-        # -- the row: geometry, at once (the row's handshake needs it) -----
+        # -- the row: whether it shows a pixel, and which short edge it
+        # uses, at once (its handshake and the edges' rings need them)
         tri = self.tri
+        walkers = [tri.edges[e].walk for e in range(3)]
+        bounds = [self.bounds[e] for e in range(3)]
+        w = self.width
         with active().at_once():
             y = node(m, tri.first_row + self.r)
             py = node(m, y * one + half)
-            lo, hi = span_bounds(m, [tri.edges[e].walk for e in range(3)],
-                                 [self.bounds[e] for e in range(3)])
-            w = self.width
-            x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
-            x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))
-            visible = node(m, (y >= 0) & (x1 > x0))
-            # -- the two active edges --------------------------------------
+            visible = node(m, (y >= 0) & covers_screen(m, walkers, bounds, w))
             short_is_1 = node(m, py < tri.mid_y)
         at_once.update(visible=visible, short_is_1=short_is_1)
+        # -- its span ------------------------------------------------------
+        lo, hi = span_bounds(m, walkers, bounds)
+        x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
+        x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))
 
         def short_of(values):
             return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
@@ -314,8 +316,8 @@ class RowLogic(wiring.Component):
         shift = OFFSET_RECIP_BITS - f.offset_frac
         g_l, recip_l = g_at(long_left, lo * one + half)
         g_r, recip_r = g_at(~long_left, (hi - 1) * one + half)
-        d_l = node(m, (g_l * recip_l) >> shift)
-        d_r = node(m, ((-g_r) * recip_r) >> shift)
+        d_l = node(m, tiled_product(m, g_l, recip_l) >> shift)
+        d_r = node(m, tiled_product(m, node(m, -g_r), recip_r) >> shift)
 
         # -- the span start -------------------------------------------------
         if cfg.method.mode is Mode.PER_TRIANGLE:

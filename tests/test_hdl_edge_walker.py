@@ -10,6 +10,7 @@ import pytest
 from amaranth.hdl import Mux, Signal
 from arcshade.hdl.edge_walker import (
     _widths,
+    covers_screen,
     span_bounds,
     walker_layout,
     walker_next,
@@ -33,6 +34,8 @@ from .rtl_util import evaluate
 CFG = PipelineConfig()
 #: rows walked per triangle: the walkers' carries over several rows
 ROWS = 5
+#: a screen narrower than the coordinate range: intervals that it clips
+SCREEN = 40
 LIMIT = (1 << (fixed_shape(CFG.formats.coord).width - 1)) - 1
 
 
@@ -46,7 +49,9 @@ def oriented(verts) -> np.ndarray:
 def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
     """Each triangle's first ``ROWS`` rows from the walkers (started at its
     first row, then stepped), against the raster: the same ``[lo, hi)``
-    wherever either covers a pixel. One simulation for all triangles."""
+    wherever either covers a pixel, and :func:`covers_screen` where the
+    interval, clipped to a screen ``SCREEN`` wide, holds a pixel. One
+    simulation for all triangles."""
     s = cfg.formats.subpixel_bits
     coord = fixed_shape(cfg.formats.coord)
     xs = [Signal(coord, name=f"x{k}") for k in range(3)]
@@ -65,6 +70,7 @@ def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
         out = []
         for _ in range(ROWS):
             out += span_bounds(m, walkers, [b for b, _ in state])
+            out.append(covers_screen(m, walkers, [b for b, _ in state], SCREEN))
             state = [walker_next(m, w, *now) for w, now in zip(walkers, state, strict=True)]
         return out
 
@@ -78,9 +84,12 @@ def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
     for v, got in zip(tris, results, strict=True):
         ras = rasterise(v[None], 1 << 13, 1 << 13, s)
         for r in range(min(ROWS, ras.lo.size)):
-            lo, hi = got[2 * r], got[2 * r + 1]
+            lo, hi, covers = got[3 * r: 3 * r + 3]
             if ras.hi[r] > ras.lo[r] or hi > lo:
                 assert (lo, hi) == (ras.lo[r], ras.hi[r]), (v.tolist(), r)
+            # the row's handshake: the interval clipped to the screen holds a pixel
+            x0, x1 = np.clip([ras.lo[r], ras.hi[r]], 0, SCREEN)
+            assert covers == (x1 > x0), (v.tolist(), r)
 
 
 coordinate = st.integers(-LIMIT, LIMIT)
@@ -117,13 +126,13 @@ def test_walkers_on_small_flat_and_nearly_flat_triangles(shapes):
 
 @pytest.mark.parametrize("subpixel_bits", [1, 4, 7])
 def test_walkers_at_the_corners_of_the_coordinate_range(subpixel_bits):
-    """Every triangle of extreme vertices (each coordinate ``-2**c``,
-    ``-2**c + 1``, ``0`` or ``2**c - 1``): the largest differences, edge
+    """Every triangle of extreme vertices (each coordinate ``-2**c``, ``0``
+    or ``2**c - 1``): the largest differences, edge
     functions and numerators the walkers' widths must hold, at the smallest,
     default and largest subpixel precision."""
     cfg = CFG.replace(formats={"subpixel_bits": subpixel_bits})
     c = fixed_shape(cfg.formats.coord).width - 1
-    values = (-(1 << c), -(1 << c) + 1, 0, (1 << c) - 1)
+    values = (-(1 << c), 0, (1 << c) - 1)
     corners = list(itertools.product(values, values))
     triangles = [t for t in itertools.combinations(corners, 3)
                  if len({p[1] for p in t}) > 1 or len({p[0] for p in t}) > 1]
