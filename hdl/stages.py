@@ -88,28 +88,43 @@ def _operator_ns(v: Operator) -> float:
     return _carry(w)  # division and the rest: at least a carry chain
 
 
+def _operands(v: Value) -> list:
+    """The values an expression node reads (none for a signal or constant)."""
+    if isinstance(v, (Const, Signal)):
+        return []
+    if isinstance(v, Slice):
+        return [v.value]
+    if isinstance(v, Concat):
+        return list(v.parts)
+    if isinstance(v, Part):
+        return [v.value, v.offset]
+    if isinstance(v, SwitchValue):
+        return [v.test, *(c for _, c in v.cases if c is not None)]
+    if isinstance(v, Operator):
+        return list(v.operands)
+    raise TypeError(f"no delay estimate for {type(v).__name__}")
+
+
+def _own_ns(v: Value) -> float:
+    """The delay an expression node adds to that of its operands."""
+    if isinstance(v, Part):
+        return LUT_NS * len(v.offset)
+    if isinstance(v, SwitchValue):
+        return LUT_NS * _levels(len(v.cases), 2)
+    if isinstance(v, Operator):
+        return _operator_ns(v)
+    return 0.0  # slices and concatenations are wiring
+
+
 def logic_ns(value, arrival) -> float:
     """The estimated delay of ``value`` from its signals, whose own arrival
     (ns into the stage) ``arrival(signal)`` gives."""
     v = Value.cast(value)
-    if isinstance(v, Const):
-        return 0.0
     if isinstance(v, Signal):
         return arrival(v)
-    if isinstance(v, Slice):
-        return logic_ns(v.value, arrival)
-    if isinstance(v, Concat):
-        return max((logic_ns(p, arrival) for p in v.parts), default=0.0)
-    if isinstance(v, Part):
-        return max(logic_ns(v.value, arrival), logic_ns(v.offset, arrival)) + \
-            LUT_NS * len(v.offset)
-    if isinstance(v, SwitchValue):
-        test = logic_ns(v.test, arrival)
-        cases = max((logic_ns(c, arrival) for _, c in v.cases if c is not None), default=0.0)
-        return max(test, cases) + LUT_NS * _levels(len(v.cases), 2)
-    if isinstance(v, Operator):
-        return max(logic_ns(o, arrival) for o in v.operands) + _operator_ns(v)
-    raise TypeError(f"no delay estimate for {type(v).__name__}")
+    if isinstance(v, Const):
+        return 0.0
+    return max((logic_ns(o, arrival) for o in _operands(v)), default=0.0) + _own_ns(v)
 
 
 def _signals(value, out: dict) -> dict:
@@ -117,22 +132,8 @@ def _signals(value, out: dict) -> dict:
     v = Value.cast(value)
     if isinstance(v, Signal):
         out[id(v)] = v
-    elif isinstance(v, Slice):
-        _signals(v.value, out)
-    elif isinstance(v, Concat):
-        for p in v.parts:
-            _signals(p, out)
-    elif isinstance(v, Part):
-        _signals(v.value, out)
-        _signals(v.offset, out)
-    elif isinstance(v, SwitchValue):
-        _signals(v.test, out)
-        for _, c in v.cases:
-            if c is not None:
-                _signals(c, out)
-    elif isinstance(v, Operator):
-        for o in v.operands:
-            _signals(o, out)
+    for o in _operands(v):
+        _signals(o, out)
     return out
 
 
