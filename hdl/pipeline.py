@@ -34,20 +34,19 @@ class TriangleSetup(wiring.Component):
 
     An accepted triangle is held in a register. When the timing leaves room
     (``setup_interval >= 3`` and ``setup_cycles >= 4``: the default's 8 and
-    40 do), one edge datapath forms the three edges in the three cycles after
-    acceptance, one per cycle, and the record is written into a
-    :class:`TimedQueue` (latency ``setup_cycles - 3``) in the third; the
-    edge arithmetic is most of the setup's multipliers, so this divides them
-    by nearly three. Otherwise three copies form the record in the cycle
-    after acceptance (latency ``setup_cycles - 1``). The queue gives the stage
-    the rest of its latency and its capacity.
+    40 do), one edge datapath forms the three edges after acceptance, one
+    every :attr:`edge_spacing` cycles (2 by default); the edge arithmetic is
+    most of the setup's multipliers, so this divides them by nearly three.
+    Otherwise three copies form the record in the cycle after acceptance.
+    The logic is a pipeline (:func:`~arcshade.hdl.stages.pipelined`) whose
+    stages ``edge_spacing`` apart share their multipliers.
 
-    The held triangle counts against the queue's capacity from the cycle
-    after it is accepted, as if it were already written, so the stage
-    accepts in exactly the cycles a queue written on acceptance would, and
-    offers each record in the same cycle either way. The logic reads a
-    register, not the input port, and the row unit reads the queue's
-    entries, not the logic.
+    The accepted triangle is written into a :class:`TimedQueue` at once,
+    and its record when the logic has formed it, so the stage accepts in
+    exactly the cycles a queue written on acceptance would, and offers each
+    record ``setup_cycles`` after acceptance. The logic reads a register,
+    not the input port, and the row unit reads the queue's entries, not the
+    logic.
 
     Members
     -------
@@ -72,13 +71,29 @@ class TriangleSetup(wiring.Component):
         t = self.cfg.timing
         return t.setup_interval >= EDGE_CYCLES and t.setup_cycles > EDGE_CYCLES
 
+    @property
+    def edge_spacing(self) -> int:
+        """Cycles between the edges that the edge datapath forms: as many as
+        leave each edge's inputs that far from every other's, the next
+        triangle's too (``3 * spacing <= setup_interval``), so that stages
+        as far apart share their multipliers; and a cycle of the latency
+        after them. 1 without the shared datapath."""
+        t = self.cfg.timing
+        if not self.shares_edges:
+            return 1
+        spacing = t.setup_interval // EDGE_CYCLES
+        while (EDGE_CYCLES - 1) * spacing + 1 >= t.setup_cycles:
+            spacing -= 1
+        return spacing
+
     def elaborate(self, platform):
         cfg, t = self.cfg, self.cfg.timing
         if t.setup_cycles < 2:
             raise ConfigError(f"timing.setup_cycles = {t.setup_cycles}: the RTL pipeline "
                               "needs at least 2 (the setup's input register)")
         m = Module()
-        cycles = EDGE_CYCLES if self.shares_edges else 1
+        spacing = self.edge_spacing
+        cycles = (EDGE_CYCLES - 1) * spacing + 1 if self.shares_edges else 1
         # the logic's pipeline stages: the latency left after the input
         # register and the edge cycles, less the cycle the queue takes
         depth = t.setup_cycles - cycles - 1
@@ -89,31 +104,43 @@ class TriangleSetup(wiring.Component):
                                                 late=cycles + depth)
         held = Signal(triangle_layout(cfg))
         pending = Signal()  # the edge cycles of `held` are running
-        step = Signal(range(cycles))  # cycles since it was accepted, less one
+        step = Signal(range(EDGE_CYCLES))  # the edge they form next
+        phase = Signal(range(spacing))  # cycles until they form it
+        forming = Signal()  # an edge of `held` is formed in this cycle
         si = t.setup_interval
         cool = Signal(range(max(si, 2)))
         m.d.comb += [
             queue.i.valid.eq(self.i.valid & (cool == 0)),
             self.i.ready.eq((cool == 0) & queue.i.ready),
+            forming.eq(pending & (phase == 0)),
         ]
+        last = EDGE_CYCLES - 1 if self.shares_edges else 0
         take = self.i.valid & self.i.ready
         with m.If(take):
-            m.d.sync += [held.eq(self.i.payload), cool.eq(si - 1), pending.eq(1), step.eq(0)]
+            m.d.sync += [held.eq(self.i.payload), cool.eq(si - 1), pending.eq(1), step.eq(0),
+                         phase.eq(0)]
         with m.Else():
             with m.If(cool != 0):
                 m.d.sync += cool.eq(cool - 1)
-            with m.If(step == cycles - 1):
+            with m.If(forming & (step == last)):
                 m.d.sync += pending.eq(0)
+            with m.Elif(pending & (phase == spacing - 1)):
+                m.d.sync += [step.eq(step + 1), phase.eq(0)]
             with m.Elif(pending):
-                m.d.sync += step.eq(step + 1)
+                m.d.sync += phase.eq(phase + 1)
 
         def logic(lm):
             if self.shares_edges:
-                return shared_triangle_setup(lm, cfg, held, step, pending, self.height)
+                return shared_triangle_setup(lm, cfg, held, step, forming, self.height)
             return triangle_setup(lm, cfg, held, self.height)
 
+        # the cycles that form an edge are `spacing` apart, and the last
+        # edge's is `spacing` before the next triangle's first (a triangle
+        # every `setup_interval`, the edge datapath used only three times)
         m.submodules.logic, record, _ = pipelined(logic, depth,
-                                                   key=("setup", cfg, self.height))
+                                                   key=("setup", cfg, self.height),
+                                                   interval=spacing if self.shares_edges else si,
+                                                   valid=forming)
         m.d.comb += assign(queue.late_payload, record)
         wiring.connect(m, queue.o, wiring.flipped(self.o))
         return m

@@ -128,6 +128,7 @@ class RowUnit(wiring.Component):
         m.d.comb += [
             queue.i.valid.eq(has_row & visible),
             issue.eq(has_row & (~visible | queue.i.ready)),
+            logic.valid.eq(issue),
         ]
 
         # -- state updates --------------------------------------------------
@@ -220,7 +221,10 @@ class RowLogic(wiring.Component):
     """The arithmetic of one row: the raster's span and the active edges, at
     once, and the offsets and the span start, in a pipeline of ``depth``
     stages (:func:`~arcshade.hdl.stages.pipelined`): ``record`` is that of
-    the row whose inputs came ``depth`` cycles before.
+    the row whose inputs came ``depth`` cycles before. Rows are issued
+    (``valid``) at least ``row_interval`` cycles apart, so stages that far
+    apart share their multipliers, and only the records of issued rows are
+    right.
 
     Parameters
     ----------
@@ -231,6 +235,7 @@ class RowLogic(wiring.Component):
     Members
     -------
     tri : ``In(setup_layout(cfg))``; r : ``In(unsigned(ROW_BITS))`` the row
+    valid : ``In(1)`` the row is issued
     bounds : ``In`` the three edge walkers' bounds at the row
     edge_n : ``In`` the three edges' normals at the row
     record : ``Out(span_start_layout(cfg))``, ``depth`` cycles later
@@ -245,6 +250,7 @@ class RowLogic(wiring.Component):
         super().__init__({
             "tri": In(setup_layout(cfg)),
             "r": In(unsigned(ROW_BITS)),
+            "valid": In(1),
             "bounds": In(data.ArrayLayout(walker_layout(cfg)["bound"].shape, 3)),
             "edge_n": In(data.ArrayLayout(data.ArrayLayout(signed(st.width), LANES), 3)),
             "record": Out(span_start_layout(cfg)),
@@ -254,15 +260,17 @@ class RowLogic(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        at_once = {}
+        at_once = {}  # by module: `pipelined` builds the logic more than once
 
         def logic(lm):
-            return self.row_logic(lm, at_once)
+            at_once[lm] = {}
+            return self.row_logic(lm, at_once[lm])
 
-        m.submodules.stages, record, _ = pipelined(logic, self.depth,
-                                                    key=("rows", self.cfg, self.width))
-        m.d.comb += [assign(self.record, record), self.visible.eq(at_once["visible"]),
-                     self.short_is_1.eq(at_once["short_is_1"])]
+        stages, record, _ = pipelined(logic, self.depth, key=("rows", self.cfg, self.width),
+                                      interval=self.cfg.timing.row_interval, valid=self.valid)
+        m.submodules.stages = stages
+        m.d.comb += [assign(self.record, record), self.visible.eq(at_once[stages]["visible"]),
+                     self.short_is_1.eq(at_once[stages]["short_is_1"])]
         return m
 
     def row_logic(self, m: Module, at_once: dict) -> dict:

@@ -19,18 +19,29 @@ The registers have no enable and no reset: a stage holds whatever entered
 it a cycle before, so the block is exact for inputs that change in any
 cycle, and whoever reads its outputs reads them ``depth`` cycles after the
 inputs they belong to.
+
+Where the inputs whose results matter come at least ``interval`` cycles
+apart (a row every ``row_interval`` cycles), no two of them are ever in
+stages less than ``interval`` apart at once, so the multipliers of such
+stages can be one: :class:`Stages` gives the products of each run of
+``interval`` stages one set of multipliers, each fed by the stage that
+holds such an input (``valid``, carried along the stages), and each
+product reads the multiplier's result. The results of the other inputs
+are then wrong, and nobody reads them.
 """
 
 from __future__ import annotations
 
 import math
+from collections import defaultdict
 from contextlib import contextmanager
 
-from amaranth.hdl import Const, Module, Signal, Value, unsigned
+from amaranth.hdl import Const, Module, Mux, Signal, Value, unsigned
 from amaranth.hdl._ast import Concat, Operator, Part, Slice, SwitchValue
 from amaranth.hdl._xfrm import ValueTransformer
 
-__all__ = ["Stages", "active", "aligned", "pipelined", "in_last_stage", "logic_ns", "MIN_STAGE_NS"]
+__all__ = ["Stages", "active", "aligned", "pipelined", "in_last_stage", "logic_ns",
+           "multiplier_tiles", "MIN_STAGE_NS"]
 
 #: a LUT level with the routing into it
 LUT_NS = 1.5
@@ -44,6 +55,10 @@ MULT_BITS = 18
 #: the least estimated delay a stage is given: about the period of a bare
 #: registered multiplier on the device, which no stage could beat
 MIN_STAGE_NS = 6.0
+
+#: how far the products of a block that shares its multipliers may crowd
+#: a stage, tried in turn: so many times their even share of the stages
+SPREAD = (1.25, 1.6)
 
 _active: list[Stages] = []
 
@@ -59,6 +74,22 @@ def _carry(width: int) -> float:
 
 def _levels(width: int, fan_in: int) -> int:
     return max(1, math.ceil(math.log(max(width, 2), fan_in)))
+
+
+def _signed_width(v: Value) -> int:
+    # the width of a value as a signed operand, as the multipliers take it
+    return len(v) + (0 if v.shape().signed else 1)
+
+
+def multiplier_tiles(product: Operator) -> int:
+    """The 18 x 18 multipliers a product maps to, as yosys's ``mul2dsp``
+    splits it for the ECP5 (0 for a product that maps to logic: by a
+    constant, or by one bit)."""
+    if product.operator != "*" or any(isinstance(o, Const) or len(o) < 2
+                                      for o in product.operands):
+        return 0
+    a, b = (_signed_width(o) for o in product.operands)
+    return math.ceil((a - 1) / (MULT_BITS - 1)) * math.ceil((b - 1) / (MULT_BITS - 1))
 
 
 def _operator_ns(v: Operator) -> float:
@@ -105,26 +136,37 @@ def _operands(v: Value) -> list:
     raise TypeError(f"no delay estimate for {type(v).__name__}")
 
 
-def _own_ns(v: Value) -> float:
+def _own_ns(v: Value, shared: bool) -> float:
     """The delay an expression node adds to that of its operands."""
     if isinstance(v, Part):
         return LUT_NS * len(v.offset)
     if isinstance(v, SwitchValue):
         return LUT_NS * _levels(len(v.cases), 2)
     if isinstance(v, Operator):
-        return _operator_ns(v)
+        # a shared multiplier's operands pass a multiplexer
+        mux = LUT_NS if shared and multiplier_tiles(v) else 0.0
+        return _operator_ns(v) + mux
     return 0.0  # slices and concatenations are wiring
 
 
-def logic_ns(value, arrival) -> float:
+def logic_ns(value, arrival, shared: bool = False) -> float:
     """The estimated delay of ``value`` from its signals, whose own arrival
-    (ns into the stage) ``arrival(signal)`` gives."""
+    (ns into the stage) ``arrival(signal)`` gives; with ``shared``, of
+    multipliers that take their operands through a multiplexer."""
     v = Value.cast(value)
     if isinstance(v, Signal):
         return arrival(v)
     if isinstance(v, Const):
         return 0.0
-    return max((logic_ns(o, arrival) for o in _operands(v)), default=0.0) + _own_ns(v)
+    return (max((logic_ns(o, arrival, shared) for o in _operands(v)), default=0.0)
+            + _own_ns(v, shared))
+
+
+def _tiles(value) -> int:
+    """The 18 x 18 multipliers of the products in an expression."""
+    v = Value.cast(value)
+    own = multiplier_tiles(v) if isinstance(v, Operator) else 0
+    return own + sum(_tiles(o) for o in _operands(v))
 
 
 def _signals(value, out: dict) -> dict:
@@ -157,6 +199,25 @@ class _Substitute(ValueTransformer):
         return super().on_Slice(value)
 
 
+class _Products(ValueTransformer):
+    """Each product an 18 x 18 multiplier takes, as a signal that
+    :meth:`Stages.share` drives from a multiplier of ``stage``'s run."""
+
+    def __init__(self, stages: Stages, stage: int, name: str):
+        self.stages = stages
+        self.stage = stage
+        self.name = name
+
+    def on_Operator(self, value):
+        value = super().on_Operator(value)
+        if not multiplier_tiles(value):
+            return value
+        product = Signal(value.shape(), name=f"{self.name}_product")
+        self.stages._products.append((product, value, self.stage))
+        self.stages._where[id(product)] = (product, self.stage, 0.0)
+        return product
+
+
 class Stages:
     """Registers cut into the logic that :func:`~arcshade.hdl.fixed.node`
     forms while this is active (``with stages:``).
@@ -166,22 +227,44 @@ class Stages:
     m : the module whose ``sync`` domain holds the registers
     budget_ns : the estimated delay one stage may hold (``math.inf``: no
         registers, the block as it was)
+    interval : the fewest cycles between two inputs whose results are read
+        (1: every cycle's); from 2, the stages of each run of ``interval``
+        share their multipliers (:meth:`share`)
+    valid : ``Signal(1)``, with ``interval`` from 2: high in the cycles of
+        those inputs
+    tiles_per_stage : with ``interval`` from 2, the multipliers a stage's
+        products may take before a node with more starts a later stage:
+        products spread over the stages that share them
 
     Attributes
     ----------
     depth : the latest stage any node is in: the pipeline's latency so far
     registers : bits of the delay registers placed
     longest_ns : the longest estimated path within a stage
+    tiles : the 18 x 18 multipliers of the products placed, unshared
+    multipliers : the 18 x 18 multipliers of the products that share, and
+        of those products alone (:meth:`share`)
     """
 
-    def __init__(self, m: Module, budget_ns: float):
+    def __init__(self, m: Module, budget_ns: float, interval: int = 1,
+                 valid: Signal | None = None, tiles_per_stage: float = math.inf):
+        if interval > 1 and valid is None:
+            raise ValueError("stages that share multipliers need the inputs' valid signal")
         self.m = m
         self.budget = budget_ns
+        self.interval = interval
+        self.valid = valid
+        self.tiles_per_stage = tiles_per_stage if interval > 1 else math.inf
+        self.tiles = 0
+        self._stage_tiles: dict[int, int] = defaultdict(int)
+        self._inexact: set[int] = set()  # signals whose value shared multipliers form
         self.depth = 0
         self.registers = 0
         self.longest_ns = 0.0
+        self.multipliers = (0, 0)
         self._where: dict[int, tuple[Signal, int, float]] = {}  # id -> (signal, stage, ns)
         self._copies: dict[tuple[int, int], Signal] = {}
+        self._products: list[tuple[Signal, Operator, int]] = []
         self._at_once = False
 
     def __enter__(self):
@@ -206,6 +289,8 @@ class Stages:
             prev = self._copy(sig, start, stop, stage - 1)
             shape = sig.shape() if whole else unsigned(stop - start)
             reg = Signal(shape, name=f"{sig.name}_s{stage}")
+            if id(sig) in self._inexact:
+                self._inexact.add(id(reg))
             self.m.d.sync += reg.eq(prev)
             self.registers += stop - start
             self._copies[key] = reg
@@ -221,17 +306,38 @@ class Stages:
             entry = self._where.get(id(s))
             return entry[2] if entry and entry[1] == stage else 0.0
 
-        ns = logic_ns(expr, arrival)
+        shared = self.interval > 1
+        ns = logic_ns(expr, arrival, shared)
+        tiles = _tiles(expr)
+        inexact = any(id(s) in self._inexact for s in reads)
         if self._at_once:
             if stage:
                 raise ValueError(f"{name}: logic that must be formed at once reads stage {stage}")
-        elif ns > self.budget and any(arrival(s) > 0 for s in reads):
-            # it ends too late in this stage: it starts the next one
-            stage += 1
-            ns = logic_ns(expr, lambda s: 0.0)
+            if inexact:
+                raise ValueError(f"{name}: logic that must be formed at once reads shared "
+                                 "multipliers")
+        else:
+            if ns > self.budget and any(arrival(s) > 0 for s in reads):
+                # it ends too late in this stage: it starts the next one
+                stage += 1
+                ns = logic_ns(expr, lambda s: 0.0, shared)
+            while tiles and self._stage_tiles[stage] and \
+                    self._stage_tiles[stage] + tiles > self.tiles_per_stage:
+                # the stage's multipliers are taken: a later stage's share
+                stage += 1
+                ns = logic_ns(expr, lambda s: 0.0, shared)
         if any(self._stage(s) != stage for s in reads):
             expr = _Substitute(self, stage).on_value(expr)
+        if shared and not self._at_once:
+            # (logic formed at once may serve a handshake, which needs every
+            # cycle's result)
+            expr = _Products(self, stage, name).on_value(expr)
+            inexact = inexact or tiles > 0
+        self.tiles += tiles
+        self._stage_tiles[stage] += tiles
         sig = Signal(shape, name=name)
+        if inexact:
+            self._inexact.add(id(sig))
         m.d.comb += sig.eq(expr)
         self._where[id(sig)] = (sig, stage, ns)
         self.depth = max(self.depth, stage)
@@ -245,6 +351,52 @@ class Stages:
         stage = self.depth if stage is None else stage
         self._where[id(sig)] = (sig, stage, 0.0)
         return sig
+
+    def share(self) -> None:
+        """Drive each product with a multiplier that products of stages
+        less than ``interval`` apart share, one of each stage at most.
+        Stage by stage, the largest products take the largest multipliers
+        still open to them; a product with none left opens one. A
+        multiplier takes the operands of the stage that holds a valid input:
+        of its first stage unless a later one does (so that it selects by
+        registers alone, never by the handshake that makes an input
+        valid)."""
+        by_stage = defaultdict(list)
+        for product, value, stage in self._products:
+            by_stage[stage].append((product, value))
+        groups, open_ = [], []  # open_: groups whose first stage is near enough
+        for stage in sorted(by_stage):
+            open_ = sorted((g for g in open_ if g[0][0] > stage - self.interval),
+                           key=lambda g: -max(multiplier_tiles(v) for _, (_, v) in g))
+            joined = []
+            for item in sorted(by_stage[stage], key=lambda p: -multiplier_tiles(p[1])):
+                group = open_.pop(0) if open_ else []
+                if not group:
+                    groups.append(group)
+                group.append((stage, item))
+                joined.append(group)
+            open_ += joined
+        alone = sum(multiplier_tiles(value) for _, value, _ in self._products)
+        shared = sum(multiplier_tiles(self._multiplier(group)) for group in groups)
+        self.multipliers = (shared, alone)
+
+    def _multiplier(self, group) -> Operator:
+        """One multiplier for products ``[(stage, (signal, a * b)), ...]``
+        of distinct stages: its ``a * b`` expression."""
+        def wide_first(value):
+            a, b = value.operands
+            return (a, b) if _signed_width(a) >= _signed_width(b) else (b, a)
+
+        (_, (_, first)), *later = group
+        a, b = wide_first(first)
+        for stage, (_, value) in later:
+            here = self._copy(self.valid, 0, 1, stage)
+            a_s, b_s = wide_first(value)
+            a, b = Mux(here, a_s, a), Mux(here, b_s, b)
+        product = a * b
+        # each product's bits are the low bits of the wider one
+        self.m.d.comb += [signal.eq(product) for _, (signal, _) in group]
+        return product
 
     @contextmanager
     def at_once(self):
@@ -317,32 +469,57 @@ def _scratch() -> Module:
 _budgets: dict = {}
 
 
-def pipelined(build, stages: int, key=None):
+def _cut(build, stages: int, budget: float, interval: int, valid, per_stage: float):
+    """A build of ``build`` cut by :class:`Stages`: ``(module, outputs,
+    cut)``, or None where it needs more than ``stages`` stages."""
+    m = _scratch()
+    with Stages(m, budget, interval, valid, per_stage) as cut:
+        out = cut.signals(build(m))
+        if cut.depth > stages:
+            return None
+        return m, cut.align(out, stages), cut
+
+
+def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | None = None):
     """``build(m)`` (which forms its logic with :func:`~arcshade.hdl.fixed.node`
     into ``m`` and returns its outputs: values, or nested dicts and lists of
     them) cut into ``stages + 1`` stages at most, as evenly as the estimate
     allows and no finer than :data:`MIN_STAGE_NS`: ``(module, outputs,
     cut)``. The outputs are read exactly ``stages`` cycles after the inputs
     they belong to (padded with registers where the logic needs fewer);
-    ``cut`` is the :class:`Stages` that placed the registers.
+    ``cut`` is the :class:`Stages` that placed the registers. ``build`` is
+    called more than once (trial builds); whatever it forms beside its
+    outputs belongs to the build of the module it was given.
 
     The budget comes from a first build without registers (its longest
     path, over the stages), and grows by a tenth until the cut fits; with
-    ``key`` (hashable: what the logic is built from), it is remembered."""
-    budget = _budgets.get(key) if key is not None else None
-    if budget is None:
+    ``key`` (hashable: what the logic is built from), it is remembered.
+
+    With ``interval`` from 2 and ``valid``, the cut's multipliers are shared
+    (:meth:`Stages.share`): its results are right for inputs in cycles with
+    ``valid`` high, at least ``interval`` apart. Where it fits in the same
+    budget, a cut that spreads the products over the stages (at most
+    :data:`SPREAD` times their even share in a stage) is taken instead: the
+    stages that share a multiplier then have products to share it."""
+    made = None
+    budget, per_stage = _budgets.get(key, (None, None)) if key is not None else (None, None)
+    if budget is not None:
+        made = _cut(build, stages, budget, interval, valid, per_stage)
+    if made is None:
         with Stages(_scratch(), math.inf) as probe:
             build(probe.m)
         budget = max(MIN_STAGE_NS, probe.longest_ns / (stages + 1)) if stages else math.inf
-    while True:
-        m = _scratch()
-        with Stages(m, budget) as cut:
-            out = cut.signals(build(m))
-            if cut.depth <= stages:
-                out = cut.align(out, stages)
+        per_stage = math.inf
+        while (made := _cut(build, stages, budget, interval, valid, per_stage)) is None:
+            budget *= 1.1
+        for spread in SPREAD if interval > 1 and stages and probe.tiles else ():
+            spread *= probe.tiles / (stages + 1)
+            if (even := _cut(build, stages, budget, interval, valid, spread)) is not None:
+                made, per_stage = even, spread
                 break
-        budget *= 1.1
     if key is not None:
-        _budgets[key] = budget
+        _budgets[key] = (budget, per_stage)
+    m, out, cut = made
+    cut.share()
     m._MustUse__silence = False
     return m, out, cut

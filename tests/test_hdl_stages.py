@@ -7,11 +7,11 @@ import math
 import random
 
 import pytest
-from amaranth.hdl import Module, Mux, Signal, signed, unsigned
+from amaranth.hdl import Const, Module, Mux, Signal, signed, unsigned
 from amaranth.sim import Simulator
 from arcshade.hdl.divider import divmod_floor
 from arcshade.hdl.fixed import node
-from arcshade.hdl.stages import MIN_STAGE_NS, Stages, logic_ns, pipelined
+from arcshade.hdl.stages import MIN_STAGE_NS, Stages, logic_ns, multiplier_tiles, pipelined
 
 N_BITS, D_BITS = 24, 9
 
@@ -120,3 +120,125 @@ def test_the_delay_estimate_ranks_operations():
     assert logic_ns(Signal(40) + Signal(40), zero) > add
     assert logic_ns((a + b) * a, zero) == pytest.approx(add + mul)
     assert logic_ns(a[3:7], zero) == 0.0
+
+
+CHAIN = 6  # products in a chain, one per stage
+
+
+def as_word(x: int) -> int:
+    """The low 12 bits of ``x`` as a signed word."""
+    x &= 0xFFF
+    return x - ((x & 0x800) << 1)
+
+
+def product_chain(m, x, factors):
+    """``x`` times each factor in turn, the low 12 bits of each product kept
+    as a signed word: a product per stage."""
+    for f in factors:
+        x = node(m, node(m, x * f)[:12].as_signed())
+    return x
+
+
+def chain_reference(x, factors):
+    for f in factors:
+        x = as_word(x * f)
+    return x
+
+
+def product_sum(m, x, factors):
+    """``x`` times each factor, summed: products that could all be formed in
+    the first stage."""
+    return node(m, sum(node(m, x * f) for f in factors))
+
+
+def sum_reference(x, factors):
+    return sum(x * f for f in factors)
+
+
+def run_shared(build, gaps, stages=CHAIN - 1, valid=None):
+    """``build(m, x, factors)`` pipelined over ``stages`` with ``interval =
+    2``, fed a valid input after each of ``gaps`` cycles and random inputs
+    in the cycles between: the result of each valid input (by cycle) and
+    the cut."""
+    x = Signal(signed(12))
+    factors = [Signal(signed(12), name=f"f{k}") for k in range(CHAIN)]
+    valid = Signal()
+    block, out, cut = pipelined(lambda m: build(m, x, factors), stages, interval=2, valid=valid)
+    rng = random.Random(len(gaps))
+    when = [sum(gaps[:k + 1]) for k in range(len(gaps))]
+    cases = {t: [rng.randrange(-2048, 2048) for _ in range(CHAIN + 1)] for t in when}
+    got = {}
+
+    async def tb(ctx):
+        for now in range(when[-1] + stages + 1):
+            ctx.set(valid, now in cases)
+            # what a stalled input holds does not matter
+            case = cases.get(now) or [rng.randrange(-2048, 2048) for _ in range(CHAIN + 1)]
+            for sig, v in zip([x, *factors], case, strict=True):
+                ctx.set(sig, v)
+            if now - stages in cases:
+                got[now - stages] = ctx.get(out)
+            await ctx.tick()
+
+    sim = Simulator(block)
+    sim.add_clock(1e-6)
+    sim.add_testbench(tb)
+    sim.run()
+    return got, cases, cut
+
+
+def test_stages_two_apart_share_their_multipliers():
+    """Valid inputs at least two cycles apart, with other inputs in the
+    cycles between: every valid input's result is right, from half the
+    multipliers (six products in six stages, three multipliers)."""
+    rng = random.Random(2)
+    got, cases, cut = run_shared(product_chain, [rng.choice([2, 2, 3, 5]) for _ in range(40)])
+    assert got == {t: chain_reference(c[0], c[1:]) for t, c in cases.items()}
+    assert cut.depth == CHAIN - 1
+    assert cut.multipliers == (CHAIN // 2, CHAIN)
+
+
+def test_shared_multipliers_are_wrong_for_inputs_closer_than_the_interval():
+    """The check can fail: inputs a cycle apart meet in the stages that
+    share a multiplier, and the later one's results are wrong."""
+    got, cases, _ = run_shared(product_chain, [2, 1] * 10)
+    want = {t: chain_reference(c[0], c[1:]) for t, c in cases.items()}
+    assert sum(got[t] != want[t] for t in want) >= 5
+
+
+def test_products_spread_over_the_stages_that_share_them():
+    """Six products that the first stage could hold all go to stages of
+    their own where the latency leaves room (each stage at most its even
+    share, a quarter more), so that pairs of stages share three
+    multipliers."""
+    got, cases, cut = run_shared(product_sum, [2, 3] * 15, stages=CHAIN + 1)
+    assert got == {t: sum_reference(c[0], c[1:]) for t, c in cases.items()}
+    assert sorted(cut._stage_tiles.values()) == [0] * (len(cut._stage_tiles) - CHAIN) + [1] * CHAIN
+    assert cut.multipliers == (CHAIN // 2, CHAIN)
+
+
+@scratch
+def test_logic_formed_at_once_may_not_read_shared_multipliers():
+    m = Module()
+    x, valid = Signal(16), Signal()
+    with Stages(m, 100.0, interval=2, valid=valid) as cut:
+        y = node(m, x * x)  # shared: right only for valid inputs
+        with pytest.raises(ValueError, match="must be formed at once reads shared multipliers"):
+            with cut.at_once():
+                node(m, y + 1)
+
+
+def test_multiplier_tiles_count_the_ecp5s_18_x_18_pieces():
+    """A signed operand of 18 bits is one piece, of 19 two (17 unsigned
+    bits and the signed rest); an unsigned operand needs a sign bit more;
+    products by a constant or by one bit map to logic."""
+    s18, s19, u18, s35, s36 = (Signal(signed(18)), Signal(signed(19)), Signal(unsigned(18)),
+                               Signal(signed(35)), Signal(signed(36)))
+    assert multiplier_tiles(s18 * s18) == 1
+    assert multiplier_tiles(s19 * s18) == 2
+    assert multiplier_tiles(u18 * s18) == 2
+    assert multiplier_tiles(s35 * s35) == 4
+    assert multiplier_tiles(s36 * s18) == 3
+    assert multiplier_tiles(s36 * Const(5, 3)) == 0
+    assert multiplier_tiles(s36 * Signal()) == 0
+    assert multiplier_tiles(s36 + s18) == 0
