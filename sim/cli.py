@@ -87,7 +87,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="output folder for synth.json (default: out/synth/)")
     sy.add_argument("--no-fit-check", action="store_true",
                     help="run the flow even when the block's multipliers, counted before "
-                    "resource sharing, exceed the device's")
+                    "yosys's resource sharing, exceed the device's")
     sy.add_argument("--mapper", choices=("abc9", "abc"), default="abc9",
                     help="yosys's LUT mapper: ABC9, synth_ecp5's own (default), or classic "
                     "ABC, several times faster on a whole pipeline")

@@ -411,9 +411,10 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
         parts = {b: multiplier_demand(cfg, width, height, b, say)
                  for b in ("setup", "rows", "pixels")}
         where = " (" + ", ".join(f"{BLOCK_NAMES[b]} {n}" for b, n in parts.items()) + ")"
-    return (f"the {BLOCK_NAMES[block]} maps to {demand} MULT18X18D before resource "
-            f"sharing{where}; the {DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it cannot be "
-            f"placed unless yosys's share pass merges {demand - DEVICE_MULTIPLIERS} of them "
+    return (f"the {BLOCK_NAMES[block]} maps to {demand} MULT18X18D before yosys's "
+            f"resource sharing{where}; the {DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it "
+            f"cannot be placed unless yosys's share pass merges {demand - DEVICE_MULTIPLIERS} "
+            "of them "
             "(--no-fit-check maps it anyway; docs/synthesis.md#what-fits)")
 
 

@@ -97,9 +97,9 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
     assert main(["synth", "--width", "64", "--height", "32", "--out", str(tmp_path / "o"),
                  "-q"]) == 2
     _, m = one_line_refusal(
-        capsys, r"the pipeline maps to (\d+) MULT18X18D before resource sharing \(triangle "
-                r"setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F has 156, "
-                r"so it cannot be placed unless yosys's share pass merges (\d+) of them")
+        capsys, r"the pipeline maps to (\d+) MULT18X18D before yosys's resource sharing "
+                r"\(triangle setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F "
+                r"has 156, so it cannot be placed unless yosys's share pass merges (\d+) of them")
     total, *parts, over = map(int, m.groups())
     # observed, not guaranteed (flattened, a block can lose logic to its
     # neighbour's constants): the queues between the blocks multiply nothing
@@ -110,15 +110,29 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
 
 def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
     """At ``setup_interval`` 3 one edge datapath forms the three edges in
-    turn; at 2 three copies form them at once. The edges are most of the
-    setup's multiplies (narrow, 256 x 256: 54 shared against 130), so the
-    shared setup needs fewer than half as many MULT18X18D."""
+    turn; at 1 three copies form them at once (and, a triangle every cycle,
+    no stages share multipliers). The edges are most of the setup's
+    multiplies (narrow, 64 x 32: 57 against 139), so the shared setup needs
+    fewer than half as many MULT18X18D. At 2 the three copies' stages share
+    in pairs (77)."""
     narrow = CONFIGS["narrow"][0]
     assert narrow.timing.setup_interval == 3
     shared = synth.multiplier_demand(narrow, 64, 32, "setup")
-    copies = synth.multiplier_demand(narrow.replace(timing={"setup_interval": 2}), 64, 32,
-                                     "setup")
-    assert 0 < 2 * shared < copies
+    copies = [synth.multiplier_demand(narrow.replace(timing={"setup_interval": si}), 64, 32,
+                                      "setup") for si in (1, 2)]
+    assert 0 < 2 * shared < copies[0]
+    assert shared < copies[1] < copies[0]
+
+
+def test_stages_a_row_interval_apart_share_their_multipliers():
+    """A row every 2 cycles: the row unit's stages share multipliers in
+    pairs, and it maps to at most four fifths of the MULT18X18D that a row
+    every cycle needs (93 against 118), for the same words."""
+    cfg = PipelineConfig()
+    assert cfg.timing.row_interval == 2
+    shared = synth.multiplier_demand(cfg, 64, 32, "rows")
+    alone = synth.multiplier_demand(cfg.replace(timing={"row_interval": 1}), 64, 32, "rows")
+    assert 0 < 5 * shared <= 4 * alone
 
 
 def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_path, capsys,
