@@ -12,6 +12,8 @@ from amaranth.sim import Simulator
 from arcshade.hdl.divider import divmod_floor
 from arcshade.hdl.fixed import node
 from arcshade.hdl.stages import MIN_STAGE_NS, Stages, logic_ns, multiplier_tiles, pipelined
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 N_BITS, D_BITS = 24, 9
 
@@ -196,6 +198,17 @@ def test_stages_two_apart_share_their_multipliers():
     assert got == {t: chain_reference(c[0], c[1:]) for t, c in cases.items()}
     assert cut.depth == CHAIN - 1
     assert cut.multipliers == (CHAIN // 2, CHAIN)
+
+
+@settings(max_examples=15, deadline=None, database=None)
+@given(st.lists(st.integers(2, 7), min_size=3, max_size=24), st.booleans())
+def test_shared_multipliers_are_exact_for_any_spacing_of_valid_inputs(gaps, chain):
+    """Whatever the gaps between valid inputs, from the interval up, each
+    valid input's result is that of the block without registers."""
+    build, reference = (product_chain, chain_reference) if chain else (product_sum,
+                                                                        sum_reference)
+    got, cases, _ = run_shared(build, gaps, stages=CHAIN - 1 if chain else CHAIN + 1)
+    assert got == {t: reference(c[0], c[1:]) for t, c in cases.items()}
 
 
 def test_shared_multipliers_are_wrong_for_inputs_closer_than_the_interval():
