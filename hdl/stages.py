@@ -214,6 +214,7 @@ class _Products(ValueTransformer):
             return value
         product = Signal(value.shape(), name=f"{self.name}_product")
         self.stages._products.append((product, value, self.stage))
+        self.stages._is_product.add(id(product))
         self.stages._where[id(product)] = (product, self.stage, 0.0)
         return product
 
@@ -265,6 +266,8 @@ class Stages:
         self._where: dict[int, tuple[Signal, int, float]] = {}  # id -> (signal, stage, ns)
         self._copies: dict[tuple[int, int], Signal] = {}
         self._products: list[tuple[Signal, Operator, int]] = []
+        self._exprs: dict[int, tuple[Value, int]] = {}  # node id -> (expression, stage)
+        self._is_product: set[int] = set()
         self._at_once = False
 
     def __enter__(self):
@@ -340,6 +343,7 @@ class Stages:
             self._inexact.add(id(sig))
         m.d.comb += sig.eq(expr)
         self._where[id(sig)] = (sig, stage, ns)
+        self._exprs[id(sig)] = (expr, stage)
         self.depth = max(self.depth, stage)
         self.longest_ns = max(self.longest_ns, ns)
         return sig
@@ -355,30 +359,86 @@ class Stages:
     def share(self) -> None:
         """Drive each product with a multiplier that products of stages
         less than ``interval`` apart share, one of each stage at most.
-        Stage by stage, the largest products take the largest multipliers
-        still open to them; a product with none left opens one. A
-        multiplier takes the operands of the stage that holds a valid input:
-        of its first stage unless a later one does (so that it selects by
-        registers alone, never by the handshake that makes an input
-        valid)."""
+
+        Stage by stage, in the order they were formed, each product takes
+        the multiplier still open to it that fits it best (the smallest at
+        least as large, else the largest), or opens one. It never takes one
+        whose result its operands read, however indirectly: two multipliers
+        each fed by the other's result would be a combinational loop,
+        whichever input their multiplexers select. A multiplier takes the
+        operands of the stage that holds a valid input: of its first stage
+        unless a later one does (so that it selects by registers alone,
+        never by the handshake that makes an input valid)."""
         by_stage = defaultdict(list)
-        for product, value, stage in self._products:
-            by_stage[stage].append((product, value))
-        groups, open_ = [], []  # open_: groups whose first stage is near enough
+        for k, (_, _, stage) in enumerate(self._products):
+            by_stage[stage].append(k)
+        index = {id(p): k for k, (p, _, _) in enumerate(self._products)}
+        group_of: dict[int, int] = {}  # product -> multiplier
+        groups: list[list] = []
+        feeds = defaultdict(set)  # multiplier -> the multipliers its result reaches
+        memo: dict[int, set] = {}
+
+        def reaches(a, b):
+            seen, todo = set(), [a]
+            while todo:
+                g = todo.pop()
+                if g == b:
+                    return True
+                if g not in seen:
+                    seen.add(g)
+                    todo.extend(feeds[g])
+            return False
+
+        def size(g):
+            return max(multiplier_tiles(v) for _, (_, v) in groups[g])
+
+        open_: list[int] = []
         for stage in sorted(by_stage):
-            open_ = sorted((g for g in open_ if g[0][0] > stage - self.interval),
-                           key=lambda g: -max(multiplier_tiles(v) for _, (_, v) in g))
-            joined = []
-            for item in sorted(by_stage[stage], key=lambda p: -multiplier_tiles(p[1])):
-                group = open_.pop(0) if open_ else []
-                if not group:
-                    groups.append(group)
-                group.append((stage, item))
-                joined.append(group)
-            open_ += joined
+            open_ = [g for g in open_ if groups[g][0][0] > stage - self.interval]
+            taken = set()
+            for k in by_stage[stage]:
+                product, value, _ = self._products[k]
+                reads = {group_of[index[d]] for d in self._products_read(value, stage, memo)}
+                tiles = multiplier_tiles(value)
+                free = [g for g in open_ if g not in taken
+                        and not any(g == d or reaches(g, d) for d in reads)]
+                big = [g for g in free if size(g) >= tiles]
+                if big:
+                    g = min(big, key=size)
+                elif free:
+                    g = max(free, key=size)
+                else:
+                    g = len(groups)
+                    groups.append([])
+                    open_.append(g)
+                groups[g].append((stage, (product, value)))
+                group_of[k] = g
+                taken.add(g)
+                for d in reads:
+                    feeds[d].add(g)
         alone = sum(multiplier_tiles(value) for _, value, _ in self._products)
         shared = sum(multiplier_tiles(self._multiplier(group)) for group in groups)
         self.multipliers = (shared, alone)
+
+    def _products_read(self, value, stage: int, memo: dict) -> set:
+        """The ids of the product signals that the operands of ``value``
+        read within ``stage``, through its logic (not through registers)."""
+        def reads(v) -> set:
+            v = Value.cast(v)
+            if not isinstance(v, Signal):
+                return set().union(*(reads(o) for o in _operands(v)))
+            key = id(v)
+            if key not in memo:
+                entry = self._exprs.get(key)
+                if key in self._is_product:
+                    memo[key] = {key}
+                elif entry is None or entry[1] != stage:
+                    memo[key] = set()  # a register, or an input
+                else:
+                    memo[key] = reads(entry[0])
+            return memo[key]
+
+        return set().union(*(reads(o) for o in _operands(Value.cast(value))))
 
     def _multiplier(self, group) -> Operator:
         """One multiplier for products ``[(stage, (signal, a * b)), ...]``

@@ -7,6 +7,7 @@ import math
 import random
 
 import pytest
+from amaranth.back import rtlil
 from amaranth.hdl import Const, Module, Mux, Signal, signed, unsigned
 from amaranth.sim import Simulator
 from arcshade.hdl.divider import divmod_floor
@@ -157,7 +158,7 @@ def sum_reference(x, factors):
     return sum(x * f for f in factors)
 
 
-def run_shared(build, gaps, stages=CHAIN - 1, valid=None):
+def run_shared(build, gaps, stages=CHAIN - 1):
     """``build(m, x, factors)`` pipelined over ``stages`` with ``interval =
     2``, fed a valid input after each of ``gaps`` cycles and random inputs
     in the cycles between: the result of each valid input (by cycle) and
@@ -239,6 +240,27 @@ def test_logic_formed_at_once_may_not_read_shared_multipliers():
         with pytest.raises(ValueError, match="must be formed at once reads shared multipliers"):
             with cut.at_once():
                 node(m, y + 1)
+
+
+def test_shared_multipliers_never_feed_each_other():
+    """``b`` and ``a = b * z`` in one stage, ``p1`` and ``p2 = p1 * w`` in
+    the next. Pairing each stage's larger product with the other's (``b``
+    with ``p2``, ``a`` with ``p1``) would feed each multiplier from the
+    other's result: a combinational loop, whichever input the multiplexers
+    select. A product takes no multiplier that its operands' products
+    reach, so the block converts (``rtlil`` raises on a loop)."""
+    m = Module()
+    x, y, w = (Signal(signed(20), name=n) for n in "xyw")
+    z, v = Signal(signed(8)), Signal(signed(8))
+    with Stages(m, 30.0, interval=2, valid=Signal()) as cut:
+        b = node(m, x * y)
+        a = node(m, b[:16].as_signed() * z)
+        p1 = node(m, a[:16].as_signed() * v)
+        p2 = node(m, p1[:20].as_signed() * w)
+    cut.share()
+    assert [cut._stage(s) for s in (b, a, p1, p2)] == [0, 0, 1, 1]
+    rtlil.convert(m, ports=[x, y, w, z, v, p2])
+    assert cut.multipliers[0] < cut.multipliers[1]  # p1 still shares a's
 
 
 def test_multiplier_tiles_count_the_ecp5s_18_x_18_pieces():

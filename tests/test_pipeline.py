@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from amaranth.back import rtlil
+from arcshade.hdl.pipeline import TriangleSetup
+from arcshade.hdl.row_unit import RowUnit
 from arcshade.model.config import PipelineConfig
 from arcshade.model.cycles import cycle_model, output_latency
 from arcshade.model.geometry import Frame
@@ -152,3 +155,14 @@ def test_pipeline_with_shading_bit_and_cycle_exact(kind, tmp_path):
     cfg = PipelineConfig().replace(effects=_effects(kind), method={"lookahead": 2})
     frame, res = check(cfg, stream(64, 28, False, seed=5, count=4), tmp_path)
     assert res.cycles_model == cycle_model(frame, cfg.timing).total + cfg.effects.shade_latency
+
+
+@pytest.mark.parametrize("block, timing", [("rows", {"row_latency": 6}),
+                                           ("setup", {"setup_cycles": 8})])
+def test_short_latencies_share_multipliers_without_loops(block, timing):
+    """Few stages crowd products that read each other's results into
+    neighbouring stages; those sharing a multiplier must not feed each
+    other, or the design has a combinational loop (which ``rtlil``
+    refuses)."""
+    cfg = PipelineConfig().replace(timing=timing)
+    rtlil.convert(RowUnit(cfg, 64, 4) if block == "rows" else TriangleSetup(cfg, 4))

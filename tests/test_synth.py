@@ -127,7 +127,9 @@ def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
 def test_stages_a_row_interval_apart_share_their_multipliers():
     """A row every 2 cycles: the row unit's stages share multipliers in
     pairs, and it maps to at most four fifths of the MULT18X18D that a row
-    every cycle needs (93 against 118), for the same words."""
+    every cycle needs (92 against 118 at 256 x 256), for the same words. (A
+    row every cycle also drops the register of the rings' loop multiply,
+    outside the stages: the same multipliers.)"""
     cfg = PipelineConfig()
     assert cfg.timing.row_interval == 2
     shared = synth.multiplier_demand(cfg, 64, 32, "rows")
