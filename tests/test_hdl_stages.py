@@ -158,15 +158,16 @@ def sum_reference(x, factors):
     return sum(x * f for f in factors)
 
 
-def run_shared(build, gaps, stages=CHAIN - 1):
-    """``build(m, x, factors)`` pipelined over ``stages`` with ``interval =
-    2``, fed a valid input after each of ``gaps`` cycles and random inputs
-    in the cycles between: the result of each valid input (by cycle) and
-    the cut."""
+def run_shared(build, gaps, stages=CHAIN - 1, interval=2):
+    """``build(m, x, factors)`` pipelined over ``stages`` with ``interval``,
+    fed a valid input after each of ``gaps`` cycles and random inputs in
+    the cycles between: the result of each valid input (by cycle) and the
+    cut."""
     x = Signal(signed(12))
     factors = [Signal(signed(12), name=f"f{k}") for k in range(CHAIN)]
     valid = Signal()
-    block, out, cut = pipelined(lambda m: build(m, x, factors), stages, interval=2, valid=valid)
+    block, out, cut = pipelined(lambda m: build(m, x, factors), stages, interval=interval,
+                                valid=valid)
     rng = random.Random(len(gaps))
     when = [sum(gaps[:k + 1]) for k in range(len(gaps))]
     cases = {t: [rng.randrange(-2048, 2048) for _ in range(CHAIN + 1)] for t in when}
@@ -210,6 +211,17 @@ def test_shared_multipliers_are_exact_for_any_spacing_of_valid_inputs(gaps, chai
                                                                         sum_reference)
     got, cases, _ = run_shared(build, gaps, stages=CHAIN - 1 if chain else CHAIN + 1)
     assert got == {t: reference(c[0], c[1:]) for t, c in cases.items()}
+
+
+@settings(max_examples=10, deadline=None, database=None)
+@given(st.lists(st.integers(3, 8), min_size=3, max_size=20))
+def test_three_stages_share_a_multiplier_at_interval_3(gaps):
+    """At ``interval = 3`` a multiplier serves three stages, its operands
+    through two multiplexers: the chain's six products on two multipliers,
+    exact for any gaps from 3 up."""
+    got, cases, cut = run_shared(product_chain, gaps, interval=3)
+    assert got == {t: chain_reference(c[0], c[1:]) for t, c in cases.items()}
+    assert cut.multipliers == (CHAIN // 3, CHAIN)
 
 
 def test_shared_multipliers_are_wrong_for_inputs_closer_than_the_interval():
