@@ -214,7 +214,6 @@ class _Products(ValueTransformer):
             return value
         product = Signal(value.shape(), name=f"{self.name}_product")
         self.stages._products.append((product, value, self.stage))
-        self.stages._is_product.add(id(product))
         self.stages._where[id(product)] = (product, self.stage, 0.0)
         return product
 
@@ -267,7 +266,6 @@ class Stages:
         self._copies: dict[tuple[int, int], Signal] = {}
         self._products: list[tuple[Signal, Operator, int]] = []
         self._exprs: dict[int, tuple[Value, int]] = {}  # node id -> (expression, stage)
-        self._is_product: set[int] = set()
         self._at_once = False
 
     def __enter__(self):
@@ -398,7 +396,8 @@ class Stages:
             taken = set()
             for k in by_stage[stage]:
                 product, value, _ = self._products[k]
-                reads = {group_of[index[d]] for d in self._products_read(value, stage, memo)}
+                reads = {group_of[index[d]]
+                         for d in self._products_read(value, stage, index, memo)}
                 tiles = multiplier_tiles(value)
                 free = [g for g in open_ if g not in taken
                         and not any(g == d or reaches(g, d) for d in reads)]
@@ -420,9 +419,10 @@ class Stages:
         shared = sum(multiplier_tiles(self._multiplier(group)) for group in groups)
         self.multipliers = (shared, alone)
 
-    def _products_read(self, value, stage: int, memo: dict) -> set:
-        """The ids of the product signals that the operands of ``value``
-        read within ``stage``, through its logic (not through registers)."""
+    def _products_read(self, value, stage: int, products, memo: dict) -> set:
+        """The ids of the product signals (of ``products``, ids) that the
+        operands of ``value`` read within ``stage``, through its logic (not
+        through registers)."""
         def reads(v) -> set:
             v = Value.cast(v)
             if not isinstance(v, Signal):
@@ -430,7 +430,7 @@ class Stages:
             key = id(v)
             if key not in memo:
                 entry = self._exprs.get(key)
-                if key in self._is_product:
+                if key in products:
                     memo[key] = {key}
                 elif entry is None or entry[1] != stage:
                     memo[key] = set()  # a register, or an input
