@@ -102,7 +102,7 @@ class TriangleSetup(wiring.Component):
         m.submodules.queue = queue = TimedQueue(setup_layout(cfg), t.setup_queue,
                                                 t.setup_cycles, free_on_read=True,
                                                 late=cycles + depth)
-        held = Signal(triangle_layout(cfg))
+        held = Signal(triangle_layout(cfg), reset_less=True)  # read while `pending`
         pending = Signal()  # the edge cycles of `held` are running
         step = Signal(range(EDGE_CYCLES))  # the edge they form next
         phase = Signal(range(spacing))  # cycles until they form it

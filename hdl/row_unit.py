@@ -69,7 +69,7 @@ class RowUnit(wiring.Component):
         al = ArcLogic(m, cfg)
 
         # -- control -----------------------------------------------------
-        cur = Signal(layout)
+        cur = Signal(layout, reset_less=True)  # read while `busy`
         busy = Signal()  # rows of `cur` remain
         r = Signal(unsigned(ROW_BITS))
         cool = Signal(range(max(ir, 2)))  # cycles until the next take or issue

@@ -289,7 +289,9 @@ class Stages:
         if key not in self._copies:
             prev = self._copy(sig, start, stop, stage - 1)
             shape = sig.shape() if whole else unsigned(stop - start)
-            reg = Signal(shape, name=f"{sig.name}_s{stage}")
+            # a data copy needs no reset: what reads it is qualified by the
+            # valid bit, whose copies do reset
+            reg = Signal(shape, name=f"{sig.name}_s{stage}", reset_less=sig is not self.valid)
             if id(sig) in self._inexact:
                 self._inexact.add(id(reg))
             self.m.d.sync += reg.eq(prev)

@@ -66,8 +66,11 @@ class TimedQueue(wiring.Component):
         depth = self.depth
         now = Signal(unsigned(TIME_BITS))
         m.d.sync += now.eq(now + 1)
-        data = Array(Signal(self.layout, name=f"entry_{k}") for k in range(depth))
-        due = Array(Signal(unsigned(TIME_BITS), name=f"due_{k}") for k in range(depth))
+        # entries need no reset: only the `count` of them are ever read
+        data = Array(Signal(self.layout, name=f"entry_{k}", reset_less=True)
+                     for k in range(depth))
+        due = Array(Signal(unsigned(TIME_BITS), name=f"due_{k}", reset_less=True)
+                    for k in range(depth))
         head = Signal(range(depth))
         tail = Signal(range(depth))
         count = Signal(range(depth + 1))
@@ -92,7 +95,8 @@ class TimedQueue(wiring.Component):
             m.d.sync += [due[tail].eq(now + self.delay), tail.eq(following(tail))]
         if self.late:
             # the slots written 1 .. late cycles ago, and whether they were
-            slots = [(Signal(name=f"wrote_{k}"), Signal(range(depth), name=f"slot_{k}"))
+            slots = [(Signal(name=f"wrote_{k}"),
+                      Signal(range(depth), name=f"slot_{k}", reset_less=True))
                      for k in range(self.late)]
             m.d.sync += [slots[0][0].eq(write), slots[0][1].eq(tail)]
             for (w, s), (w_prev, s_prev) in zip(slots[1:], slots, strict=False):

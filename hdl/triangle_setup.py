@@ -281,7 +281,8 @@ def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
     # the edge, and the cycle it was started in, as they leave the pipeline
     out, edge, flag, step, enable, tri = aligned(
         [out, edge, flag, node(m, step), node(m, enable), node(m, rec.tri)])
-    kept = [Signal(edge_layout(cfg), name=f"edge_{e}") for e in range(EDGE_CYCLES - 1)]
+    kept = [Signal(edge_layout(cfg), name=f"edge_{e}", reset_less=True)
+            for e in range(EDGE_CYCLES - 1)]
     flagged = Signal()  # an earlier edge of this triangle needs subdivision
     in_last_stage(*(Value.cast(k) for k in kept), flagged)
     for e, reg in enumerate(kept):

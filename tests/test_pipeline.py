@@ -166,3 +166,63 @@ def test_short_latencies_share_multipliers_without_loops(block, timing):
     refuses)."""
     cfg = PipelineConfig().replace(timing=timing)
     rtlil.convert(RowUnit(cfg, 64, 4) if block == "rows" else TriangleSetup(cfg, 4))
+
+
+def test_a_reset_mid_stream_leaves_nothing_behind():
+    """The data registers have no reset (what reads them waits for a valid
+    bit, a count or a busy flag, which do): so a reset in the middle of a
+    stream, with triangles in the setup, rows queued and spans running,
+    must leave nothing that shows. After it the same stream gives the golden
+    model's pixels, each in the cycle the cycle model predicts, counted from
+    the reset."""
+    from amaranth import Signal
+    from amaranth.hdl import ResetInserter
+    from amaranth.sim import Simulator
+    from arcshade.hdl.pipeline import Pipeline
+    from arcshade.hdl.records import pack, unpack
+    from arcshade.sim.stimulus import expected_pixels, triangle_records
+
+    cfg = PipelineConfig()
+    scene = stream(64, 28, False, seed=11, count=4)
+    sb = cfg.formats.subpixel_bits
+    verts = scene.quantised_verts(sb)
+    frame = Frame.build(verts, scene.normals, scene.width, scene.height, sb)
+    want = expected_pixels(frame, golden(frame, cfg))
+    pixel_cycle = cycle_model(frame, cfg.timing, output_latency(cfg)).pixel_cycle
+    dut = Pipeline(cfg, scene.width, scene.height)
+    words = [pack(dut.i.payload.shape(), r) for r in triangle_records(verts, scene.normals, cfg)]
+    restart = Signal()
+    got, cycles, before = [], [], []
+
+    async def bench(ctx):
+        ctx.set(dut.o.ready, 1)
+        for phase in ("before", "after"):
+            k, c = 0, 0
+            # before: stop once a quarter of the pixels are out, mid-stream
+            while len(got) < len(want) and (phase == "after" or len(before) < len(want) // 4):
+                ctx.set(dut.i.valid, k < len(words))
+                if k < len(words):
+                    ctx.set(dut.i.payload.as_value(), words[k])
+                took = k < len(words) and ctx.get(dut.i.ready)
+                if ctx.get(dut.o.valid):
+                    (before if phase == "before" else got).append(
+                        unpack(dut.o.payload.shape(), ctx.get(dut.o.payload.as_value())))
+                    if phase == "after":
+                        cycles.append(c)
+                await ctx.tick()
+                k, c = k + took, c + 1
+                assert c < 4 * pixel_cycle[-1] + 500, "the pipeline stopped"
+            if phase == "before":
+                assert k < len(words)  # triangles still to come: the reset is mid-stream
+                ctx.set(dut.i.valid, 0)
+                ctx.set(restart, 1)
+                await ctx.tick()
+                ctx.set(restart, 0)
+
+    sim = Simulator(ResetInserter(restart)(dut))
+    sim.add_clock(1e-8)
+    sim.add_testbench(bench)
+    sim.run()
+    rows = np.array([[o["tri"], o["x"], o["y"], *o["lanes"]] for o in got], dtype=np.int64)
+    assert compare(want, rows)["count"] == 0
+    np.testing.assert_array_equal(cycles, pixel_cycle)
