@@ -91,6 +91,9 @@ def _parser() -> argparse.ArgumentParser:
     sy.add_argument("--mapper", choices=("abc9", "abc"), default="abc9",
                     help="yosys's LUT mapper: ABC9, synth_ecp5's own (default), or classic "
                     "ABC, several times faster on a whole pipeline")
+    sy.add_argument("--router", choices=("router1", "router2"), default="router1",
+                    help="nextpnr's router: router1 (default) or router2, much faster on a "
+                    "whole pipeline")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress")
 
     sw = sub.add_parser("sweep", help="what each accuracy knob costs: errors, cycles (and "
@@ -267,7 +270,7 @@ def _cmd_synth(args) -> int:
 
     try:
         rec = synthesise(cfg, args.width, args.height, block=args.block, speed=args.speed,
-                         fit_check=not args.no_fit_check, mapper=args.mapper,
+                         fit_check=not args.no_fit_check, mapper=args.mapper, router=args.router,
                          progress=say)
     except SynthError as e:
         print(f"arcshade: synthesis failed: {e}", file=sys.stderr)

@@ -23,8 +23,8 @@ from arcshade.model.errors import InputError
 
 from .build_cache import cache_root, cached_dir, config_key
 
-__all__ = ["BLOCKS", "DEVICE", "SynthError", "DoesNotFit", "synthesise", "block_component",
-           "multiplier_demand", "word_cells"]
+__all__ = ["BLOCKS", "DEVICE", "ROUTERS", "SynthError", "DoesNotFit", "synthesise",
+           "block_component", "multiplier_demand", "word_cells"]
 
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
 #: the device's 18 x 18 multipliers (nextpnr's utilisation report: 156 MULT18X18D)
@@ -34,6 +34,9 @@ DEVICE_MULTIPLIERS = 156
 DEVICE_LOGIC_CELLS = 83640
 #: yosys's LUT mappers: synth_ecp5's ABC9 (the default), or classic ABC
 MAPPERS = ("abc9", "abc")
+#: nextpnr's routers: router1 (its default), or router2, which routes a
+#: large design in a fraction of router1's time
+ROUTERS = ("router1", "router2")
 #: the pipeline, or one of its blocks on its own
 BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading")
 #: the blocks, as messages name them
@@ -234,7 +237,8 @@ def logic_cells(cells: dict) -> int:
     return cells["lut4"] + 2 * cells["carry"]
 
 
-def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str = "abc9") -> None:
+def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str = "abc9",
+             router: str = "router1") -> None:
     """yosys and nextpnr on one Verilog file, in ``work``: leaves
     ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there.
     When the mapped design needs more logic cells than the device has
@@ -261,11 +265,11 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
         (work / f"{top}.json").unlink()
         return
     t = time.perf_counter()
-    say(f"nextpnr-ecp5 {top} (speed grade {speed})")
+    say(f"nextpnr-ecp5 {top} (speed grade {speed}, {router})")
     _run(_tool("nextpnr-ecp5") + [
         DEVICE["nextpnr"], "--package", DEVICE["package"], "--speed", str(speed),
         "--json", f"{top}.json", "--freq", str(TARGET_MHZ), "--timing-allow-fail",
-        "--seed", "1", "--report", f"{top}.report.json", "-q",
+        "--seed", "1", "--router", router, "--report", f"{top}.report.json", "-q",
     ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5", say)
     seconds["nextpnr"] = round(time.perf_counter() - t, 1)
     (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))
@@ -302,20 +306,23 @@ def _verilog_of(component, name: str) -> str:
 
 def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pipeline",
                speed: int = 6, fit_check: bool = True, mapper: str = "abc9",
-               progress=None) -> dict:
+               router: str = "router1", progress=None) -> dict:
     """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record.
 
     With ``fit_check``, first :func:`multiplier_demand`: a block whose count
     exceeds the device's MULT18X18D raises :class:`DoesNotFit` before the flow.
     A block whose mapped logic exceeds the device's (:func:`logic_cells`)
     raises it after yosys, without nextpnr, ``fit_check`` or not: that count
-    is a lower bound. ``mapper`` is yosys's LUT mapper (:data:`MAPPERS`)."""
+    is a lower bound. ``mapper`` is yosys's LUT mapper (:data:`MAPPERS`),
+    ``router`` nextpnr's router (:data:`ROUTERS`)."""
     if speed not in SPEEDS:
         raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
     if block not in BLOCKS:
         raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
     if mapper not in MAPPERS:
         raise InputError(f"--mapper: {mapper!r} is not one of {', '.join(MAPPERS)}")
+    if router not in ROUTERS:
+        raise InputError(f"--router: {router!r} is not one of {', '.join(ROUTERS)}")
 
     def say(text):
         if progress is not None:
@@ -327,20 +334,21 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
         (d / "probe.v").write_text(verilog.convert(MultiplierProbe(18), name="probe",
                                                    emit_src=False))
-        run_flow(d / "probe.v", "probe", speed, d, say, mapper)
+        run_flow(d / "probe.v", "probe", speed, d, say, mapper, router)
 
     def design_dir(d: Path):
         say(f"generating Verilog for the {block} block")
         component = block_component(cfg, width, height, block)
         (d / "design.v").write_text(_verilog_of(component, "design"))
-        run_flow(d / "design.v", "design", speed, d, say, mapper)
+        run_flow(d / "design.v", "design", speed, d, say, mapper, router)
 
     demand = multiplier_demand(cfg, width, height, block, say)
     if fit_check and demand > DEVICE_MULTIPLIERS:
         raise DoesNotFit(_does_not_fit(cfg, width, height, block, demand, say))
-    # the probe goes through the same mapper; the default keeps the keys it
-    # had before there was a choice
-    chosen = {} if mapper == "abc9" else {"mapper": mapper}
+    # the probe goes through the same mapper and router; the defaults keep
+    # the keys they had before there was a choice
+    chosen = {**({} if mapper == "abc9" else {"mapper": mapper}),
+              **({} if router == "router1" else {"router": router})}
     probe = read_flow(cached_dir("synth", config_key(
         None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION, **chosen),
         probe_dir), "probe")
@@ -366,6 +374,7 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         "critical_path": design["critical_path"],
         "utilisation": design["utilisation"],
         "mapper": design["mapper"],
+        "router": router,
         "tool_seconds": {"design": design["seconds"], "probe": probe["seconds"]},
         "config": cfg.to_dict(),
     }

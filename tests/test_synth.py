@@ -11,6 +11,7 @@ import sys
 
 import pytest
 from arcshade.model.config import PipelineConfig
+from arcshade.model.errors import InputError
 from arcshade.sim import synth
 from arcshade.sim.cli import main
 
@@ -75,6 +76,19 @@ def test_synth_results_are_cached(narrow_spans, monkeypatch):
     cfg = PipelineConfig.load(d / "narrow.toml")
     again = synth.synthesise(cfg, 256, 256, block="spans")
     assert again["fmax_mhz"] == rec["fmax_mhz"] and again["lut4"] == rec["lut4"]
+
+
+def test_router2_is_a_flow_of_its_own(narrow_spans):
+    """nextpnr's router2 routes the netlist that yosys mapped for router1
+    (the same cells), and is cached apart from it."""
+    d, rec = narrow_spans
+    cfg = PipelineConfig.load(d / "narrow.toml")
+    again = synth.synthesise(cfg, 256, 256, block="spans", router="router2")
+    assert (rec["router"], again["router"]) == ("router1", "router2")
+    assert all(again[k] == rec[k] for k in ("lut4", "carry", "ff", "mult18x18d"))
+    assert 0 < again["fmax_mhz"] < 250 and 60 < again["dsp_limit_mhz"] < 250
+    with pytest.raises(InputError, match="--router: 'router3'"):
+        synth.synthesise(cfg, 256, 256, block="spans", router="router3")
 
 
 @pytest.mark.parametrize("args, message", [
