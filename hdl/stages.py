@@ -529,6 +529,11 @@ def _scratch() -> Module:
 #: the budget :func:`pipelined` found, by its caller's key: elaborating the
 #: same block again builds it once
 _budgets: dict = {}
+#: the same beyond this process, or None: a mapping with ``get`` and item
+#: assignment, from the key's text to ``(budget, per_stage)``.
+#: :mod:`arcshade.sim.build_cache` keeps one in the build cache, so that a new
+#: process builds a block once instead of searching for its budget again
+kept_budgets = None
 
 
 def _cut(build, stages: int, budget: float, interval: int, valid, per_stage: float):
@@ -555,7 +560,8 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
 
     The budget comes from a first build without registers (its longest
     path, over the stages), and grows by a tenth until the cut fits; with
-    ``key`` (hashable: what the logic is built from), it is remembered.
+    ``key`` (hashable: what the logic is built from, with a ``repr`` that
+    says all of it), it is remembered, in :data:`kept_budgets` too.
 
     With ``interval`` from 2 and ``valid``, the cut's multipliers are shared
     (:meth:`Stages.share`): its results are right for inputs in cycles with
@@ -564,7 +570,11 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
     :data:`SPREAD` times their even share in a stage) is taken instead: the
     stages that share a multiplier then have products to share it."""
     made = None
-    budget, per_stage = _budgets.get(key, (None, None)) if key is not None else (None, None)
+    text = f"{key!r} stages={stages} interval={interval}"
+    budget, per_stage = None, None
+    if key is not None:
+        budget, per_stage = _budgets.get(key) or (
+            kept_budgets is not None and kept_budgets.get(text)) or (None, None)
     if budget is not None:
         made = _cut(build, stages, budget, interval, valid, per_stage)
     if made is None:
@@ -581,6 +591,8 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
                 break
     if key is not None:
         _budgets[key] = (budget, per_stage)
+        if kept_budgets is not None:
+            kept_budgets[text] = (budget, per_stage)
     m, out, cut = made
     cut.share()
     m._MustUse__silence = False

@@ -289,3 +289,35 @@ def test_multiplier_tiles_count_the_ecp5s_18_x_18_pieces():
     assert multiplier_tiles(s36 * Const(5, 3)) == 0
     assert multiplier_tiles(s36 * Signal()) == 0
     assert multiplier_tiles(s36 + s18) == 0
+
+
+def test_a_kept_budget_builds_the_same_design_once(tmp_path, monkeypatch):
+    """The budget that ``pipelined`` searched for is kept in the build cache:
+    a later process (here: the same one with its own memory cleared) builds
+    the block once, into the same design; an unreadable kept budget means
+    searching again."""
+    from arcshade.hdl import stages
+    from arcshade.sim.build_cache import KeptBudgets
+
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path))
+    monkeypatch.setattr(stages, "kept_budgets", KeptBudgets())
+    monkeypatch.setattr(stages, "_budgets", {})
+    cuts = []
+    real_cut = stages._cut
+    monkeypatch.setattr(stages, "_cut", lambda *a: cuts.append(a[2]) or real_cut(*a))
+
+    def design():
+        n, d, k = Signal(16), Signal(8), Signal(signed(6))
+        block, _, _ = pipelined(lambda m: divide_and_scale(m, n, d, k), 3, key=("toy", 3))
+        return rtlil.convert(block, ports=[n, d, k])
+
+    first, searched = design(), len(cuts)
+    assert searched > 1  # the first cut's budget is too tight: it grew
+    stages._budgets.clear()
+    cuts.clear()
+    assert design() == first and len(cuts) == 1
+    for f in (tmp_path / "budgets").iterdir():
+        f.write_text("[1.0")
+    stages._budgets.clear()
+    cuts.clear()
+    assert design() == first and len(cuts) == searched
