@@ -571,10 +571,14 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
     stages that share a multiplier then have products to share it."""
     made = None
     text = f"{key!r} stages={stages} interval={interval}"
-    budget, per_stage = None, None
+    found = None
     if key is not None:
-        budget, per_stage = _budgets.get(key) or (
-            kept_budgets is not None and kept_budgets.get(text)) or (None, None)
+        found = _budgets.get(key)
+        if found is None and kept_budgets is not None:
+            found = kept_budgets.get(text)
+            if found is not None:
+                _budgets[key] = found
+    budget, per_stage = found or (None, None)
     if budget is not None:
         made = _cut(build, stages, budget, interval, valid, per_stage)
     if made is None:
@@ -589,7 +593,8 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
             if (even := _cut(build, stages, budget, interval, valid, spread)) is not None:
                 made, per_stage = even, spread
                 break
-    if key is not None:
+    if key is not None and (budget, per_stage) != found:
+        # searched for: remember it (a budget read back is not written again)
         _budgets[key] = (budget, per_stage)
         if kept_budgets is not None:
             kept_budgets[text] = (budget, per_stage)

@@ -92,8 +92,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="yosys's LUT mapper: ABC9, synth_ecp5's own (default), or classic "
                     "ABC, several times faster on a whole pipeline")
     sy.add_argument("--router", choices=("router1", "router2"), default="router1",
-                    help="nextpnr's router: router1 (default) or router2, much faster on a "
-                    "whole pipeline")
+                    help="nextpnr's router: router1 (default) or router2")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress")
 
     sw = sub.add_parser("sweep", help="what each accuracy knob costs: errors, cycles (and "

@@ -34,8 +34,7 @@ DEVICE_MULTIPLIERS = 156
 DEVICE_LOGIC_CELLS = 83640
 #: yosys's LUT mappers: synth_ecp5's ABC9 (the default), or classic ABC
 MAPPERS = ("abc9", "abc")
-#: nextpnr's routers: router1 (its default), or router2, which routes a
-#: large design in a fraction of router1's time
+#: nextpnr's routers: router1 (its default), or router2
 ROUTERS = ("router1", "router2")
 #: the pipeline, or one of its blocks on its own
 BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading")
