@@ -323,15 +323,17 @@ class RowLogic(wiring.Component):
 
         shift = OFFSET_RECIP_BITS - f.offset_frac
         g_l, recip_l = g_at(long_left, lo * one + half)
-        g_r, recip_r = g_at(~long_left, (hi - 1) * one + half)
         d_l = node(m, tiled_product(m, g_l, recip_l) >> shift)
-        d_r = node(m, tiled_product(m, node(m, -g_r), recip_r) >> shift)
 
         # -- the span start -------------------------------------------------
         if cfg.method.mode is Mode.PER_TRIANGLE:
             k = scaled_of(tri.k, f.coef_bits)
             d_s = al.short_offset(d_l, scaled_of(tri.inv_m, f.coef_bits))
         else:
+            # the right offset only sizes the span's length: formed where it
+            # is read, so that no multiplier is shared with a dead product
+            g_r, recip_r = g_at(~long_left, (hi - 1) * one + half)
+            d_r = node(m, tiled_product(m, node(m, -g_r), recip_r) >> shift)
             length = node(m, ((hi - 1 - lo) << f.offset_frac) + d_l + d_r)
             inv = al.scaled(Mux(length < 0, 0, length), -f.offset_frac).recip(m)
             d_s = al.short_offset(d_l, inv)

@@ -88,8 +88,21 @@ def multiplier_tiles(product: Operator) -> int:
     if product.operator != "*" or any(isinstance(o, Const) or len(o) < 2
                                       for o in product.operands):
         return 0
-    a, b = (_signed_width(o) for o in product.operands)
-    return math.ceil((a - 1) / (MULT_BITS - 1)) * math.ceil((b - 1) / (MULT_BITS - 1))
+    signed_ = any(o.shape().signed for o in product.operands)
+    a, b = (len(o) + (signed_ and not o.shape().signed) for o in product.operands)
+    return _pieces(a) * _pieces(b)
+
+
+def _pieces(width: int) -> int:
+    # mul2dsp cuts an operand into 18-bit pieces; a last piece of one bit
+    # becomes logic
+    return width // MULT_BITS + (width % MULT_BITS >= 2)
+
+
+def _wide_first(product: Operator) -> tuple[Value, Value]:
+    # a product's operands, the wider (as a signed operand) first
+    a, b = product.operands
+    return (a, b) if _signed_width(a) >= _signed_width(b) else (b, a)
 
 
 def _operator_ns(v: Operator) -> float:
@@ -179,6 +192,17 @@ def _signals(value, out: dict) -> dict:
     return out
 
 
+def _leaves(values):
+    """The values of nested dicts and lists of them."""
+    if isinstance(values, dict):
+        values = list(values.values())
+    if isinstance(values, (list, tuple)):
+        for v in values:
+            yield from _leaves(v)
+    else:
+        yield values
+
+
 class _Substitute(ValueTransformer):
     """Reads of signals from stages before ``stage`` through their delay
     registers: of the bits read only (a field of a record, not the record)."""
@@ -216,6 +240,101 @@ class _Products(ValueTransformer):
         self.stages._products.append((product, value, self.stage))
         self.stages._where[id(product)] = (product, self.stage, 0.0)
         return product
+
+
+class _Grouping:
+    """Products (``[(signal, a * b, stage), ...]``) on multipliers shared
+    by stages less than ``interval`` apart: ``groups`` maps a multiplier to
+    its products' indices, ``feeds`` to the multipliers whose operands its
+    result reaches within a stage."""
+
+    def __init__(self, products, reads, interval: int):
+        self.products = products
+        self.interval = interval
+        self.groups = {k: [k] for k in range(len(products))}
+        self.feeds = {k: set() for k in self.groups}
+        for k, read in enumerate(reads):
+            for d in read:
+                self.feeds[d].add(k)
+
+    def cost(self, members) -> int:
+        """The 18 x 18 multipliers of one multiplier for ``members``, its
+        operands multiplexed (each product's wider operand first)."""
+        slots = list(zip(*(_wide_first(self.products[k][1]) for k in members), strict=True))
+        signed_ = [any(o.shape().signed for o in slot) for slot in slots]
+        widths = [max(len(o) + (sg and not o.shape().signed) for o in slot)
+                  + (any(signed_) and not sg) for slot, sg in zip(slots, signed_, strict=True)]
+        return _pieces(widths[0]) * _pieces(widths[1])
+
+    def multipliers(self) -> int:
+        return sum(self.cost(members) for members in self.groups.values())
+
+    def stages(self, g) -> set:
+        return {self.products[k][2] for k in self.groups[g]}
+
+    def saving(self, g, h) -> int:
+        """What merging ``g`` and ``h`` saves (0 where they may not merge:
+        a stage in both, stages ``interval`` apart, or a loop)."""
+        here, there = self.stages(g), self.stages(h)
+        both = here | there
+        if here & there or max(both) - min(both) >= self.interval or \
+                self._reaches(g, h) or self._reaches(h, g):
+            return 0
+        members = self.groups[g] + self.groups[h]
+        return self.cost(self.groups[g]) + self.cost(self.groups[h]) - self.cost(members)
+
+    def merge(self, g, h) -> None:
+        self.groups[g] += self.groups.pop(h)
+        self.feeds[g] |= self.feeds.pop(h)
+        for out in self.feeds.values():
+            if h in out:
+                out.discard(h)
+                out.add(g)
+
+    def _reaches(self, a, b) -> bool:
+        seen, todo = set(), list(self.feeds[a])
+        while todo:
+            g = todo.pop()
+            if g == b:
+                return True
+            if g not in seen:
+                seen.add(g)
+                todo.extend(self.feeds[g])
+        return False
+
+    def by_savings(self) -> None:
+        while True:
+            by_stage = defaultdict(set)
+            for g in self.groups:
+                for stage in self.stages(g):
+                    by_stage[stage].add(g)
+            merges = set()
+            for g in self.groups:
+                here = self.stages(g)
+                for stage in range(max(here) - self.interval + 1, min(here) + self.interval):
+                    merges |= {(-saving, g, h) for h in by_stage[stage]
+                               if h > g and (saving := self.saving(g, h)) > 0}
+            merged = set()
+            for _, g, h in sorted(merges):
+                if not merged & {g, h} and self.saving(g, h) > 0:
+                    merged |= {g, h}
+                    self.merge(g, h)
+            if not merged:
+                return
+
+    def by_stages(self) -> None:
+        order = sorted(self.groups, key=lambda k: (self.products[k][2],
+                                                   -multiplier_tiles(self.products[k][1])))
+        open_: list = []
+        for k in order:
+            stage = self.products[k][2]
+            open_ = [g for g in open_ if min(self.stages(g)) > stage - self.interval]
+            gains = [(self.saving(g, k), g) for g in open_]
+            gain, g = max(gains, key=lambda x: (x[0], -x[1]), default=(0, None))
+            if gain > 0:
+                self.merge(g, k)
+            else:
+                open_.append(k)
 
 
 class Stages:
@@ -264,6 +383,7 @@ class Stages:
         self.multipliers = (0, 0)
         self._where: dict[int, tuple[Signal, int, float]] = {}  # id -> (signal, stage, ns)
         self._copies: dict[tuple[int, int], Signal] = {}
+        self._sources: dict[int, Value] = {}  # register id -> what it copies
         self._products: list[tuple[Signal, Operator, int]] = []
         self._exprs: dict[int, tuple[Value, int]] = {}  # node id -> (expression, stage)
         self._at_once = False
@@ -295,6 +415,7 @@ class Stages:
             if id(sig) in self._inexact:
                 self._inexact.add(id(reg))
             self.m.d.sync += reg.eq(prev)
+            self._sources[id(reg)] = prev
             self.registers += stop - start
             self._copies[key] = reg
             self._where[id(reg)] = (reg, stage, 0.0)
@@ -356,70 +477,68 @@ class Stages:
         self._where[id(sig)] = (sig, stage, 0.0)
         return sig
 
-    def share(self) -> None:
+    def share(self, outputs=None) -> None:
         """Drive each product with a multiplier that products of stages
         less than ``interval`` apart share, one of each stage at most.
+        With ``outputs`` (as :meth:`align` returns them), only the products
+        they read share: one that nothing reads keeps a multiplier of its
+        own, which synthesis removes.
 
-        Stage by stage, in the order they were formed, each product takes
-        the multiplier still open to it that fits it best (the smallest at
-        least as large, else the largest), or opens one. It never takes one
-        whose result its operands read, however indirectly: two multipliers
-        each fed by the other's result would be a combinational loop,
-        whichever input their multiplexers select. A multiplier takes the
-        operands of the stage that holds a valid input: of its first stage
-        unless a later one does (so that it selects by registers alone,
-        never by the handshake that makes an input valid)."""
-        by_stage = defaultdict(list)
-        for k, (_, _, stage) in enumerate(self._products):
-            by_stage[stage].append(k)
-        index = {id(p): k for k, (p, _, _) in enumerate(self._products)}
-        group_of: dict[int, int] = {}  # product -> multiplier
-        groups: list[list] = []
-        feeds = defaultdict(set)  # multiplier -> the multipliers its result reaches
+        Two groupings are formed, each from a multiplier per product, and
+        the one with fewer 18 x 18 multipliers is kept (counted as
+        :func:`multiplier_tiles` counts them, on the multiplexed operands):
+
+        * by savings: round by round, two multipliers whose stages fit in
+          one run of ``interval`` merge, the largest saving first, until no
+          merge saves any (near the best pairing at ``interval`` 2);
+        * by stages: stage by stage, the largest product first, each joins
+          the open multiplier it saves most on (which keeps runs of three
+          or more stages together).
+
+        Two never merge where one's result reaches the other's operands,
+        however indirectly: two multipliers each fed by the other's result
+        would be a combinational loop, whichever input their multiplexers
+        select. A multiplier takes the operands of the stage that holds a
+        valid input: of its first stage unless a later one does (so that it
+        selects by registers alone, never by the handshake that makes an
+        input valid)."""
+        live = self._read_by(outputs) if outputs is not None else None
+        for product in self._products:
+            if live is not None and id(product[0]) not in live:
+                self._multiplier([(product[2], product[:2])])
+        products = [p for p in self._products if live is None or id(p[0]) in live]
+        index = {id(p): k for k, (p, _, _) in enumerate(products)}
         memo: dict[int, set] = {}
+        reads = [{index[d] for d in self._products_read(value, stage, index, memo)}
+                 for _, value, stage in products]
+        made = [_Grouping(products, reads, self.interval) for _ in range(2)]
+        made[0].by_savings()
+        made[1].by_stages()
+        best = min(made, key=_Grouping.multipliers)
+        shared = 0
+        for members in best.groups.values():
+            members.sort(key=lambda k: products[k][2])
+            shared += multiplier_tiles(self._multiplier(
+                [(products[k][2], products[k][:2]) for k in members]))
+        self.multipliers = (shared, sum(multiplier_tiles(v) for _, v, _ in products))
 
-        def reaches(a, b):
-            seen, todo = set(), [a]
-            while todo:
-                g = todo.pop()
-                if g == b:
-                    return True
-                if g not in seen:
-                    seen.add(g)
-                    todo.extend(feeds[g])
-            return False
-
-        def size(g):
-            return max(multiplier_tiles(v) for _, (_, v) in groups[g])
-
-        open_: list[int] = []
-        for stage in sorted(by_stage):
-            open_ = [g for g in open_ if groups[g][0][0] > stage - self.interval]
-            taken = set()
-            for k in by_stage[stage]:
-                product, value, _ = self._products[k]
-                reads = {group_of[index[d]]
-                         for d in self._products_read(value, stage, index, memo)}
-                tiles = multiplier_tiles(value)
-                free = [g for g in open_ if g not in taken
-                        and not any(g == d or reaches(g, d) for d in reads)]
-                big = [g for g in free if size(g) >= tiles]
-                if big:
-                    g = min(big, key=size)
-                elif free:
-                    g = max(free, key=size)
-                else:
-                    g = len(groups)
-                    groups.append([])
-                    open_.append(g)
-                groups[g].append((stage, (product, value)))
-                group_of[k] = g
-                taken.add(g)
-                for d in reads:
-                    feeds[d].add(g)
-        alone = sum(multiplier_tiles(value) for _, value, _ in self._products)
-        shared = sum(multiplier_tiles(self._multiplier(group)) for group in groups)
-        self.multipliers = (shared, alone)
+    def _read_by(self, outputs) -> set:
+        """The ids of the signals that ``outputs`` read, through logic and
+        registers."""
+        values = {id(p): v for p, v, _ in self._products}
+        todo, seen = [], set()
+        for value in _leaves(outputs):
+            todo.extend(_signals(value, {}).values())
+        while todo:
+            sig = todo.pop()
+            if id(sig) in seen:
+                continue
+            seen.add(id(sig))
+            for source in (self._exprs.get(id(sig), (None,))[0], self._sources.get(id(sig)),
+                           values.get(id(sig))):
+                if source is not None:
+                    todo.extend(_signals(source, {}).values())
+        return seen
 
     def _products_read(self, value, stage: int, products, memo: dict) -> set:
         """The ids of the product signals (of ``products``, ids) that the
@@ -445,15 +564,11 @@ class Stages:
     def _multiplier(self, group) -> Operator:
         """One multiplier for products ``[(stage, (signal, a * b)), ...]``
         of distinct stages: its ``a * b`` expression."""
-        def wide_first(value):
-            a, b = value.operands
-            return (a, b) if _signed_width(a) >= _signed_width(b) else (b, a)
-
         (_, (_, first)), *later = group
-        a, b = wide_first(first)
+        a, b = _wide_first(first)
         for stage, (_, value) in later:
             here = self._copy(self.valid, 0, 1, stage)
-            a_s, b_s = wide_first(value)
+            a_s, b_s = _wide_first(value)
             a, b = Mux(here, a_s, a), Mux(here, b_s, b)
         product = a * b
         # each product's bits are the low bits of the wider one
@@ -599,6 +714,6 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
         if kept_budgets is not None:
             kept_budgets[text] = (budget, per_stage)
     m, out, cut = made
-    cut.share()
+    cut.share(out)
     m._MustUse__silence = False
     return m, out, cut

@@ -256,11 +256,11 @@ def test_logic_formed_at_once_may_not_read_shared_multipliers():
 
 def test_shared_multipliers_never_feed_each_other():
     """``b`` and ``a = b * z`` in one stage, ``p1`` and ``p2 = p1 * w`` in
-    the next. Pairing each stage's larger product with the other's (``b``
-    with ``p2``, ``a`` with ``p1``) would feed each multiplier from the
-    other's result: a combinational loop, whichever input the multiplexers
-    select. A product takes no multiplier that its operands' products
-    reach, so the block converts (``rtlil`` raises on a loop)."""
+    the next. The largest saving pairs ``b`` with ``p2``; pairing ``a``
+    with ``p1`` as well would feed each multiplier from the other's result:
+    a combinational loop, whichever input the multiplexers select. Two
+    multipliers never merge where one's result reaches the other's
+    operands, so the block converts (``rtlil`` raises on a loop)."""
     m = Module()
     x, y, w = (Signal(signed(20), name=n) for n in "xyw")
     z, v = Signal(signed(8)), Signal(signed(8))
@@ -272,20 +272,43 @@ def test_shared_multipliers_never_feed_each_other():
     cut.share()
     assert [cut._stage(s) for s in (b, a, p1, p2)] == [0, 0, 1, 1]
     rtlil.convert(m, ports=[x, y, w, z, v, p2])
-    assert cut.multipliers[0] < cut.multipliers[1]  # p1 still shares a's
+    # b and p2 (four each) share; a and p1 (one each) may not
+    assert cut.multipliers == (6, 10)
+
+
+@scratch
+def test_a_product_nothing_reads_shares_no_multiplier():
+    """A product that the outputs do not read would pair with one that they
+    do, saving a multiplier that synthesis removes anyway, and its operands'
+    multiplexers would stay: it keeps a multiplier of its own."""
+    m = Module()
+    x, y, z = (Signal(signed(12), name=n) for n in "xyz")
+    with Stages(m, 5.0, interval=2, valid=Signal()) as cut:
+        live = node(m, x * y)
+        dead = node(m, live[:12].as_signed() * z)
+        out = cut.align(node(m, live + 1))
+    assert [cut._stage(s) for s in (live, dead)] == [0, 1]
+    cut.share(out)
+    assert cut.multipliers == (1, 1)
 
 
 def test_multiplier_tiles_count_the_ecp5s_18_x_18_pieces():
-    """A signed operand of 18 bits is one piece, of 19 two (17 unsigned
-    bits and the signed rest); an unsigned operand needs a sign bit more;
-    products by a constant or by one bit map to logic."""
-    s18, s19, u18, s35, s36 = (Signal(signed(18)), Signal(signed(19)), Signal(unsigned(18)),
-                               Signal(signed(35)), Signal(signed(36)))
+    """yosys's ``mul2dsp`` cuts each operand into 18-bit pieces, and a last
+    piece of one bit becomes logic: a signed operand of 19 bits is one
+    piece, of 20 two; an unsigned operand in a signed product has a sign
+    bit more; products by a constant or by one bit map to logic.
+    (``tests/test_synth.py`` checks these against yosys itself.)"""
+    s18, s19, s20, u18, s35, s36 = (Signal(signed(18)), Signal(signed(19)), Signal(signed(20)),
+                                    Signal(unsigned(18)), Signal(signed(35)), Signal(signed(36)))
     assert multiplier_tiles(s18 * s18) == 1
-    assert multiplier_tiles(s19 * s18) == 2
-    assert multiplier_tiles(u18 * s18) == 2
+    assert multiplier_tiles(s19 * s18) == 1
+    assert multiplier_tiles(s20 * s18) == 2
+    assert multiplier_tiles(u18 * s18) == 1  # 19 bits as a signed operand
+    assert multiplier_tiles(Signal(unsigned(19)) * s18) == 2
+    assert multiplier_tiles(u18 * u18) == 1
     assert multiplier_tiles(s35 * s35) == 4
-    assert multiplier_tiles(s36 * s18) == 3
+    assert multiplier_tiles(s36 * s18) == 2
+    assert multiplier_tiles(Signal(signed(64)) * s19) == 4
     assert multiplier_tiles(s36 * Const(5, 3)) == 0
     assert multiplier_tiles(s36 * Signal()) == 0
     assert multiplier_tiles(s36 + s18) == 0

@@ -122,6 +122,48 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
     assert not (tmp_path / "o").exists()
 
 
+#: product shapes (width, signed) x (width, signed) around the pieces' edges
+PRODUCT_SHAPES = [((18, 1), (18, 1)), ((19, 1), (18, 1)), ((20, 1), (20, 1)),
+                  ((18, 0), (18, 1)), ((19, 0), (18, 1)), ((18, 0), (18, 0)), ((19, 0), (19, 0)),
+                  ((17, 0), (17, 1)), ((35, 1), (35, 1)), ((36, 1), (18, 1)), ((37, 1), (18, 1)),
+                  ((36, 0), (36, 0)), ((27, 0), (27, 0)), ((25, 1), (25, 1)), ((27, 1), (25, 1)),
+                  ((44, 1), (18, 1)), ((54, 1), (18, 1)), ((55, 1), (18, 1)), ((64, 1), (19, 1))]
+
+
+def test_multiplier_tiles_is_yosys_own_count(tmp_path):
+    """``multiplier_tiles``, which sizes the multipliers that stages share,
+    against yosys itself: each product shape alone in a module, mapped by
+    the multiplier steps of ``synth_ecp5``, gives as many MULT18X18D as the
+    estimate says."""
+    from amaranth.back import verilog
+    from amaranth.hdl import Module, Signal, signed, unsigned
+    from arcshade.hdl.stages import multiplier_tiles
+
+    sources, want = [], {}
+    for k, shapes in enumerate(PRODUCT_SHAPES):
+        a, b = (Signal(signed(w) if sg else unsigned(w), name=n)
+                for (w, sg), n in zip(shapes, "ab", strict=True))
+        y = Signal(len(a) + len(b) + 1, name="y")
+        m = Module()
+        m.d.comb += y.eq(a * b)
+        sources.append(verilog.convert(m, ports=[a, b, y], name=f"p{k}", emit_src=False))
+        want[f"p{k}"] = multiplier_tiles(a * b)
+    # one yosys run, a design of its own for each module
+    script = []
+    for k, source in enumerate(sources):
+        (tmp_path / f"p{k}.v").write_text(source)
+        script.append(f"design -reset; read_verilog p{k}.v; {synth.DEMAND_FLOW}; "
+                      f"tee -q -o p{k}.json stat -json")
+    synth._run(synth._tool("yosys") + ["-q", "-p", "; ".join(script)], tmp_path,
+               tmp_path / "log", "yosys")
+    got = {}
+    for name in want:
+        (stat,) = json.loads((tmp_path / f"{name}.json").read_text())["modules"].values()
+        got[name] = stat.get("num_cells_by_type", {}).get("$__MUL18X18", 0)
+    assert got == want
+    assert sorted(set(want.values())) == [1, 2, 3, 4]
+
+
 def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
     """At ``setup_interval`` 3 one edge datapath forms the three edges in
     turn; at 1 three copies form them at once (and, a triangle every cycle,
@@ -141,7 +183,7 @@ def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
 def test_stages_a_row_interval_apart_share_their_multipliers():
     """A row every 2 cycles: the row unit's stages share multipliers in
     pairs, and it maps to at most four fifths of the MULT18X18D that a row
-    every cycle needs (92 against 118 at 256 x 256), for the same words. (A
+    every cycle needs (86 against 118 at 256 x 256), for the same words. (A
     row every cycle also drops the register of the rings' loop multiply,
     outside the stages: the same multipliers.)"""
     cfg = PipelineConfig()
