@@ -83,14 +83,15 @@ def _signed_width(v: Value) -> int:
 
 def multiplier_tiles(product: Operator) -> int:
     """The 18 x 18 multipliers a product maps to, as yosys's ``mul2dsp``
-    splits it for the ECP5 (0 for a product that maps to logic: by a
-    constant, or by one bit)."""
-    if product.operator != "*" or any(isinstance(o, Const) or len(o) < 2
-                                      for o in product.operands):
-        return 0
+    splits it for the ECP5 (0 for a product that maps to logic: by a power
+    of two, or by one bit)."""
+    if product.operator != "*" or any(
+            isinstance(o, Const) and o.value >= 0 and o.value & (o.value - 1) == 0
+            for o in product.operands):
+        return 0  # yosys makes a product by a power of two a shift
     signed_ = any(o.shape().signed for o in product.operands)
     a, b = (len(o) + (signed_ and not o.shape().signed) for o in product.operands)
-    return _pieces(a) * _pieces(b)
+    return _pieces(a) * _pieces(b) if min(a, b) >= 2 else 0
 
 
 def _pieces(width: int) -> int:
@@ -106,6 +107,8 @@ def _wide_first(product: Operator) -> tuple[Value, Value]:
 
 
 def _operator_ns(v: Operator) -> float:
+    # (a product's tiles here are a rougher count than multiplier_tiles:
+    # kept as it was, so that the budgets and the cuts stay where they are)
     op = v.operator
     widths = [len(o) for o in v.operands]
     w = max(widths)
@@ -362,7 +365,8 @@ class Stages:
     longest_ns : the longest estimated path within a stage
     tiles : the 18 x 18 multipliers of the products placed, unshared
     multipliers : the 18 x 18 multipliers of the products that share, and
-        of those products alone (:meth:`share`)
+        of those products alone (:meth:`share`; with its ``outputs``, of the
+        products they read)
     """
 
     def __init__(self, m: Module, budget_ns: float, interval: int = 1,

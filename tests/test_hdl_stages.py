@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import random
+import re
 
 import pytest
 from amaranth.back import rtlil
@@ -290,13 +291,17 @@ def test_a_product_nothing_reads_shares_no_multiplier():
     assert [cut._stage(s) for s in (live, dead)] == [0, 1]
     cut.share(out)
     assert cut.multipliers == (1, 1)
+    # and the dead product is still driven, by a multiplier of its own
+    text = rtlil.convert(m, ports=[x, y, z, dead, out])
+    assert re.search(r"wire width 24 output 5 +signed ", text)  # an input, were it undriven
 
 
 def test_multiplier_tiles_count_the_ecp5s_18_x_18_pieces():
     """yosys's ``mul2dsp`` cuts each operand into 18-bit pieces, and a last
     piece of one bit becomes logic: a signed operand of 19 bits is one
     piece, of 20 two; an unsigned operand in a signed product has a sign
-    bit more; products by a constant or by one bit map to logic.
+    bit more (so one bit is two there); products by a power of two, and
+    unsigned products by one bit, map to logic.
     (``tests/test_synth.py`` checks these against yosys itself.)"""
     s18, s19, s20, u18, s35, s36 = (Signal(signed(18)), Signal(signed(19)), Signal(signed(20)),
                                     Signal(unsigned(18)), Signal(signed(35)), Signal(signed(36)))
@@ -309,8 +314,10 @@ def test_multiplier_tiles_count_the_ecp5s_18_x_18_pieces():
     assert multiplier_tiles(s35 * s35) == 4
     assert multiplier_tiles(s36 * s18) == 2
     assert multiplier_tiles(Signal(signed(64)) * s19) == 4
-    assert multiplier_tiles(s36 * Const(5, 3)) == 0
-    assert multiplier_tiles(s36 * Signal()) == 0
+    assert multiplier_tiles(s36 * Const(16, 5)) == 0  # a shift
+    assert multiplier_tiles(s36 * Const(5, 3)) == 2
+    assert multiplier_tiles(s36 * Signal()) == 2  # one bit, signed: two
+    assert multiplier_tiles(u18 * Signal()) == 0
     assert multiplier_tiles(s36 + s18) == 0
 
 

@@ -127,7 +127,11 @@ PRODUCT_SHAPES = [((18, 1), (18, 1)), ((19, 1), (18, 1)), ((20, 1), (20, 1)),
                   ((18, 0), (18, 1)), ((19, 0), (18, 1)), ((18, 0), (18, 0)), ((19, 0), (19, 0)),
                   ((17, 0), (17, 1)), ((35, 1), (35, 1)), ((36, 1), (18, 1)), ((37, 1), (18, 1)),
                   ((36, 0), (36, 0)), ((27, 0), (27, 0)), ((25, 1), (25, 1)), ((27, 1), (25, 1)),
-                  ((44, 1), (18, 1)), ((54, 1), (18, 1)), ((55, 1), (18, 1)), ((64, 1), (19, 1))]
+                  ((44, 1), (18, 1)), ((54, 1), (18, 1)), ((55, 1), (18, 1)), ((64, 1), (19, 1)),
+                  ((36, 1), (1, 0)), ((18, 1), (2, 1)), ((18, 0), (2, 0)), ((18, 0), (1, 0))]
+#: an operand times a constant: by a power of two, a shift
+PRODUCT_CONSTANTS = [((36, 1), (5, None)), ((36, 1), (16, None)),
+                     ((36, 1), (-77, None)), ((20, 0), (12345, None))]
 
 
 def test_multiplier_tiles_is_yosys_own_count(tmp_path):
@@ -136,17 +140,18 @@ def test_multiplier_tiles_is_yosys_own_count(tmp_path):
     the multiplier steps of ``synth_ecp5``, gives as many MULT18X18D as the
     estimate says."""
     from amaranth.back import verilog
-    from amaranth.hdl import Module, Signal, signed, unsigned
+    from amaranth.hdl import Const, Module, Signal, signed, unsigned
     from arcshade.hdl.stages import multiplier_tiles
 
     sources, want = [], {}
-    for k, shapes in enumerate(PRODUCT_SHAPES):
-        a, b = (Signal(signed(w) if sg else unsigned(w), name=n)
-                for (w, sg), n in zip(shapes, "ab", strict=True))
+    for k, shapes in enumerate(PRODUCT_SHAPES + PRODUCT_CONSTANTS):
+        a, b = (Signal(signed(w) if sg else unsigned(w), name=n) if sg is not None
+                else Const(w) for (w, sg), n in zip(shapes, "ab", strict=True))
         y = Signal(len(a) + len(b) + 1, name="y")
         m = Module()
         m.d.comb += y.eq(a * b)
-        sources.append(verilog.convert(m, ports=[a, b, y], name=f"p{k}", emit_src=False))
+        ports = [v for v in (a, b, y) if isinstance(v, Signal)]
+        sources.append(verilog.convert(m, ports=ports, name=f"p{k}", emit_src=False))
         want[f"p{k}"] = multiplier_tiles(a * b)
     # one yosys run, a design of its own for each module
     script = []
@@ -161,7 +166,7 @@ def test_multiplier_tiles_is_yosys_own_count(tmp_path):
         (stat,) = json.loads((tmp_path / f"{name}.json").read_text())["modules"].values()
         got[name] = stat.get("num_cells_by_type", {}).get("$__MUL18X18", 0)
     assert got == want
-    assert sorted(set(want.values())) == [1, 2, 3, 4]
+    assert sorted(set(want.values())) == [0, 1, 2, 3, 4]
 
 
 def test_the_setup_shares_one_edge_datapath_when_the_interval_allows():
