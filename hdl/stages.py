@@ -89,8 +89,18 @@ def multiplier_tiles(product: Operator) -> int:
             isinstance(o, Const) and o.value >= 0 and o.value & (o.value - 1) == 0
             for o in product.operands):
         return 0  # yosys makes a product by a power of two a shift
-    signed_ = any(o.shape().signed for o in product.operands)
-    a, b = (len(o) + (signed_ and not o.shape().signed) for o in product.operands)
+    return _slot_tiles([[o] for o in product.operands])
+
+
+def _slot_tiles(slots) -> int:
+    """The 18 x 18 multipliers of a product whose two operands each take
+    one of the values of their slot (``[[a, ...], [b, ...]]``, through a
+    multiplexer where there are several)."""
+    signed_ = [any(o.shape().signed for o in slot) for slot in slots]
+    # a multiplexer's shape holds every value; an unsigned operand of a
+    # signed product has a sign bit more
+    a, b = (max(len(o) + (sg and not o.shape().signed) for o in slot) + (any(signed_) and not sg)
+            for slot, sg in zip(slots, signed_, strict=True))
     return _pieces(a) * _pieces(b) if min(a, b) >= 2 else 0
 
 
@@ -263,11 +273,8 @@ class _Grouping:
     def cost(self, members) -> int:
         """The 18 x 18 multipliers of one multiplier for ``members``, its
         operands multiplexed (each product's wider operand first)."""
-        slots = list(zip(*(_wide_first(self.products[k][1]) for k in members), strict=True))
-        signed_ = [any(o.shape().signed for o in slot) for slot in slots]
-        widths = [max(len(o) + (sg and not o.shape().signed) for o in slot)
-                  + (any(signed_) and not sg) for slot, sg in zip(slots, signed_, strict=True)]
-        return _pieces(widths[0]) * _pieces(widths[1])
+        return _slot_tiles(list(zip(*(_wide_first(self.products[k][1]) for k in members),
+                                    strict=True)))
 
     def multipliers(self) -> int:
         return sum(self.cost(members) for members in self.groups.values())
@@ -507,10 +514,12 @@ class Stages:
         selects by registers alone, never by the handshake that makes an
         input valid)."""
         live = self._read_by(outputs) if outputs is not None else None
+        products = []
         for product in self._products:
-            if live is not None and id(product[0]) not in live:
+            if live is None or id(product[0]) in live:
+                products.append(product)
+            else:
                 self._multiplier([(product[2], product[:2])])
-        products = [p for p in self._products if live is None or id(p[0]) in live]
         index = {id(p): k for k, (p, _, _) in enumerate(products)}
         memo: dict[int, set] = {}
         reads = [{index[d] for d in self._products_read(value, stage, index, memo)}
