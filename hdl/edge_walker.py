@@ -30,7 +30,8 @@ from arcshade.model.config import PipelineConfig
 from .divider import divmod_floor
 from .fixed import fixed_shape, node
 
-__all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "covers_screen", "FAR"]
+__all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "covers_screen",
+           "row_flags", "FAR"]
 
 #: the raster's "no bound yet": every walked row of a live triangle crosses a
 #: left and a right edge, whose bounds on its span lie well inside this
@@ -98,14 +99,16 @@ def walker_next(m: Module, walker, bound, rem) -> tuple[Value, Value]:
 
 def span_bounds(m: Module, walkers, bounds) -> tuple[Value, Value]:
     """A row's covered interval ``[lo, hi)``, unclipped, from the three
-    walkers (views) and their bounds at the row (``hi <= lo``: empty)."""
+    walkers (views or dicts of :func:`walker_layout`) and their bounds at
+    the row (``hi <= lo``: empty)."""
     lo, hi = Value.cast(-FAR), Value.cast(FAR)
     flat_out = Value.cast(0)
     for w, bound in zip(walkers, bounds, strict=True):
         bound = Value.cast(bound)
-        lo = node(m, Mux(w.left & (bound > lo), bound, lo))
-        hi = node(m, Mux(w.right & (bound < hi), bound, hi))
-        flat_out = flat_out | (~w.left & ~w.right & (bound < 0))
+        left, right = Value.cast(w["left"]), Value.cast(w["right"])
+        lo = node(m, Mux(left & (bound > lo), bound, lo))
+        hi = node(m, Mux(right & (bound < hi), bound, hi))
+        flat_out = flat_out | (~left & ~right & (bound < 0))
     return lo, node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))
 
 
@@ -121,7 +124,20 @@ def covers_screen(m: Module, walkers, bounds, width: int) -> Value:
     for w, bound in zip(walkers, bounds, strict=True):
         bound = Value.cast(bound)
         clipped = node(m, Mux(bound < 0, 0, Mux(bound > width, width, bound)), narrow)
-        lo = node(m, Mux(w.left & (clipped > lo), clipped, lo))
-        hi = node(m, Mux(w.right & (clipped < hi), clipped, hi))
-        flat_out = flat_out | (~w.left & ~w.right & (bound < 0))
+        left, right = Value.cast(w["left"]), Value.cast(w["right"])
+        lo = node(m, Mux(left & (clipped > lo), clipped, lo))
+        hi = node(m, Mux(right & (clipped < hi), clipped, hi))
+        flat_out = flat_out | (~left & ~right & (bound < 0))
     return node(m, ~flat_out & (hi > lo))
+
+
+def row_flags(m: Module, cfg: PipelineConfig, walkers, bounds, y, mid_y,
+              width: int) -> tuple[Value, Value]:
+    """Row ``y``'s two flags, from the three walkers (views or dicts of
+    :func:`walker_layout`) and their bounds at it: whether it shows a pixel
+    (a screen row, ``y >= 0``, that :func:`covers_screen`), and whether it
+    uses short edge 1 (its centre above ``mid_y``, the middle vertex's y)."""
+    s = cfg.formats.subpixel_bits
+    py = node(m, Value.cast(y) * (1 << s) + ((1 << s) >> 1))
+    visible = node(m, (Value.cast(y) >= 0) & covers_screen(m, walkers, bounds, width))
+    return visible, node(m, py < mid_y)

@@ -48,14 +48,21 @@ class TriangleSetup(wiring.Component):
     not the input port, and the row unit reads the queue's entries, not the
     logic.
 
+    Parameters
+    ----------
+    cfg : PipelineConfig
+    width, height : the screen (the record holds row 0's flags, which clip
+        to it)
+
     Members
     -------
     i : ``In(stream.Signature(triangle_layout(cfg)))``
     o : ``Out(stream.Signature(setup_layout(cfg)))``
     """
 
-    def __init__(self, cfg: PipelineConfig, height: int):
+    def __init__(self, cfg: PipelineConfig, width: int, height: int):
         self.cfg = cfg
+        self.width = width
         self.height = height
         super().__init__({
             "i": In(stream.Signature(triangle_layout(cfg))),
@@ -131,14 +138,15 @@ class TriangleSetup(wiring.Component):
 
         def logic(lm):
             if self.shares_edges:
-                return shared_triangle_setup(lm, cfg, held, step, forming, self.height)
-            return triangle_setup(lm, cfg, held, self.height)
+                return shared_triangle_setup(lm, cfg, held, step, forming, self.width,
+                                             self.height)
+            return triangle_setup(lm, cfg, held, self.width, self.height)
 
         # the cycles that form an edge are `spacing` apart, and the last
         # edge's is `spacing` before the next triangle's first (a triangle
         # every `setup_interval`, the edge datapath used only three times)
         m.submodules.logic, record, _ = pipelined(logic, depth,
-                                                   key=("setup", cfg, self.height),
+                                                   key=("setup", cfg, self.width, self.height),
                                                    interval=spacing if self.shares_edges else si,
                                                    valid=forming)
         m.d.comb += assign(queue.late_payload, record)
@@ -180,7 +188,7 @@ class Pipeline(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         cfg = self.cfg
-        m.submodules.setup = setup = TriangleSetup(cfg, self.height)
+        m.submodules.setup = setup = TriangleSetup(cfg, self.width, self.height)
         m.submodules.rows = rows = RowUnit(cfg, self.width, self.height)
         wiring.connect(m, wiring.flipped(self.i), setup.i)
         wiring.connect(m, setup.o, rows.i)

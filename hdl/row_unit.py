@@ -3,16 +3,16 @@ each row's span start."""
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Mux, Signal, Value, signed, unsigned
+from amaranth.hdl import Cat, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 
 from .arc import ArcLogic, tiled_product
-from .edge_walker import covers_screen, span_bounds, walker_layout, walker_next
+from .edge_walker import row_flags, span_bounds, walker_layout, walker_next
 from .fixed import node
 from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
-from .stages import active, pipelined
+from .stages import pipelined
 from .timed_queue import TimedQueue
 from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
 
@@ -120,9 +120,17 @@ class RowUnit(wiring.Component):
         m.d.comb += [logic.bounds[e].eq(walk_now[e][0]) for e in range(3)]
         for e in range(3):
             m.d.comb += [logic.edge_n[e][i].eq(now_n[e][0][i]) for i in range(LANES)]
-        short_is_1 = logic.short_is_1
-        visible = logic.visible
         m.d.comb += queue.late_payload.eq(logic.record)
+
+        # -- the row's flags: whether it shows a pixel, and which short edge
+        # it uses. The issue handshake and the rings wait for them, so they
+        # come from registers, formed a row ahead: a triangle's row 0's in
+        # its setup record, each later row's when the row before is issued
+        flags = Signal(2)  # (visible, short_is_1) of row `r` of `cur`
+        visible, short_is_1 = Signal(), Signal()
+        first = Cat(self.i.payload.first_visible, self.i.payload.first_short_is_1)
+        m.d.comb += Cat(visible, short_is_1).eq(Mux(take, first, flags))
+        m.d.comb += [logic.visible.eq(visible), logic.short_is_1.eq(short_is_1)]
 
         issue = Signal()
         m.d.comb += [
@@ -144,13 +152,21 @@ class RowUnit(wiring.Component):
         with m.Elif(take):
             m.d.sync += [r.eq(0), busy.eq(self.i.payload.rows != 0)]
 
-        # every row is issued once, in order: each walker steps to the next
+        # every row is issued once, in order: each walker steps to the next,
+        # and the next row's flags come from the walkers there
+        walkers = [tri.edges[e].walk for e in range(3)]
+        nxt = [walker_next(m, walkers[e], *walk_now[e]) for e in range(3)]
         for e in range(3):
-            nxt = walker_next(m, tri.edges[e].walk, *walk_now[e])
             with m.If(issue):
-                m.d.sync += [walk[e][0].eq(nxt[0]), walk[e][1].eq(nxt[1])]
+                m.d.sync += [walk[e][0].eq(nxt[e][0]), walk[e][1].eq(nxt[e][1])]
             with m.Elif(take):
                 m.d.sync += [walk[e][0].eq(walk_now[e][0]), walk[e][1].eq(walk_now[e][1])]
+        next_flags = row_flags(m, cfg, walkers, [b for b, _ in nxt], tri.first_row + r_now + 1,
+                               tri.mid_y, self.width)
+        with m.If(issue):
+            m.d.sync += flags.eq(Cat(*next_flags))
+        with m.Elif(take):
+            m.d.sync += flags.eq(first)
 
         # each ring's next (N, D) from its slot 0. Edges 1 and 2 (the short
         # ones) are never served in the same row, so one recurrence datapath
@@ -218,13 +234,14 @@ class RowUnit(wiring.Component):
 
 
 class RowLogic(wiring.Component):
-    """The arithmetic of one row: the raster's span and the active edges, at
-    once, and the offsets and the span start, in a pipeline of ``depth``
-    stages (:func:`~arcshade.hdl.stages.pipelined`): ``record`` is that of
-    the row whose inputs came ``depth`` cycles before. Rows are issued
-    (``valid``) at least ``row_interval`` cycles apart, so stages that far
-    apart share their multipliers, and only the records of issued rows are
-    right.
+    """The arithmetic of one row: the raster's span, the active edges, the
+    offsets and the span start, in a pipeline of ``depth`` stages
+    (:func:`~arcshade.hdl.stages.pipelined`): ``record`` is that of the row
+    whose inputs came ``depth`` cycles before. Rows are issued (``valid``)
+    at least ``row_interval`` cycles apart, so stages that far apart share
+    their multipliers, and only the records of issued rows are right. The
+    row's flags (:func:`~arcshade.hdl.edge_walker.row_flags`) come with its
+    inputs: the row unit forms them a row ahead.
 
     Parameters
     ----------
@@ -238,8 +255,8 @@ class RowLogic(wiring.Component):
     valid : ``In(1)`` the row is issued
     bounds : ``In`` the three edge walkers' bounds at the row
     edge_n : ``In`` the three edges' normals at the row
+    visible, short_is_1 : ``In(1)`` the row's flags
     record : ``Out(span_start_layout(cfg))``, ``depth`` cycles later
-    visible, short_is_1 : ``Out(1)``, in the cycle of the inputs
     """
 
     def __init__(self, cfg: PipelineConfig, width: int, depth: int = 0):
@@ -253,29 +270,22 @@ class RowLogic(wiring.Component):
             "valid": In(1),
             "bounds": In(data.ArrayLayout(walker_layout(cfg)["bound"].shape, 3)),
             "edge_n": In(data.ArrayLayout(data.ArrayLayout(signed(st.width), LANES), 3)),
+            "visible": In(1),
+            "short_is_1": In(1),
             "record": Out(span_start_layout(cfg)),
-            "visible": Out(1),
-            "short_is_1": Out(1),
         })
 
     def elaborate(self, platform):
         m = Module()
-        at_once = {}  # by module: `pipelined` builds the logic more than once
-
-        def logic(lm):
-            at_once[lm] = {}
-            return self.row_logic(lm, at_once[lm])
-
-        stages, record, _ = pipelined(logic, self.depth, key=("rows", self.cfg, self.width),
+        stages, record, _ = pipelined(self.row_logic, self.depth,
+                                      key=("rows", self.cfg, self.width),
                                       interval=self.cfg.timing.row_interval, valid=self.valid)
         m.submodules.stages = stages
-        m.d.comb += [assign(self.record, record), self.visible.eq(at_once[stages]["visible"]),
-                     self.short_is_1.eq(at_once[stages]["short_is_1"])]
+        m.d.comb += assign(self.record, record)
         return m
 
-    def row_logic(self, m: Module, at_once: dict) -> dict:
-        """The record's values, built into ``m``; ``visible`` and
-        ``short_is_1`` into ``at_once``, in stage 0."""
+    def row_logic(self, m: Module) -> dict:
+        """The record's values, built into ``m``."""
         cfg = self.cfg
         f = cfg.formats
         p = cfg.method.lookahead
@@ -283,19 +293,14 @@ class RowLogic(wiring.Component):
         one, half = 1 << s, (1 << s) >> 1
         al = ArcLogic(m, cfg)
 
-        # -- the row: whether it shows a pixel, and which short edge it
-        # uses, at once (its handshake and the edges' rings need them)
         tri = self.tri
         walkers = [tri.edges[e].walk for e in range(3)]
         bounds = [self.bounds[e] for e in range(3)]
         w = self.width
-        with active().at_once():
-            y = node(m, tri.first_row + self.r)
-            py = node(m, y * one + half)
-            visible = node(m, (y >= 0) & covers_screen(m, walkers, bounds, w))
-            short_is_1 = node(m, py < tri.mid_y)
-        at_once.update(visible=visible, short_is_1=short_is_1)
-        # -- its span ------------------------------------------------------
+        visible, short_is_1 = self.visible, self.short_is_1
+        y = node(m, tri.first_row + self.r)
+        py = node(m, y * one + half)
+        # -- the row's span ------------------------------------------------------
         lo, hi = span_bounds(m, walkers, bounds)
         x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
         x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from contextlib import contextmanager
 
 from amaranth.hdl import Const, Module, Mux, Signal, Value, unsigned
 from amaranth.hdl._ast import Concat, Operator, Part, Slice, SwitchValue
@@ -397,7 +396,6 @@ class Stages:
         self._sources: dict[int, Value] = {}  # register id -> what it copies
         self._products: list[tuple[Signal, Operator, int]] = []
         self._exprs: dict[int, tuple[Value, int]] = {}  # node id -> (expression, stage)
-        self._at_once = False
 
     def __enter__(self):
         _active.append(self)
@@ -445,27 +443,18 @@ class Stages:
         ns = logic_ns(expr, arrival, shared)
         tiles = _tiles(expr)
         inexact = any(id(s) in self._inexact for s in reads)
-        if self._at_once:
-            if stage:
-                raise ValueError(f"{name}: logic that must be formed at once reads stage {stage}")
-            if inexact:
-                raise ValueError(f"{name}: logic that must be formed at once reads shared "
-                                 "multipliers")
-        else:
-            if ns > self.budget and any(arrival(s) > 0 for s in reads):
-                # it ends too late in this stage: it starts the next one
-                stage += 1
-                ns = logic_ns(expr, lambda s: 0.0, shared)
-            while tiles and self._stage_tiles[stage] and \
-                    self._stage_tiles[stage] + tiles > self.tiles_per_stage:
-                # the stage's multipliers are taken: a later stage's share
-                stage += 1
-                ns = logic_ns(expr, lambda s: 0.0, shared)
+        if ns > self.budget and any(arrival(s) > 0 for s in reads):
+            # it ends too late in this stage: it starts the next one
+            stage += 1
+            ns = logic_ns(expr, lambda s: 0.0, shared)
+        while tiles and self._stage_tiles[stage] and \
+                self._stage_tiles[stage] + tiles > self.tiles_per_stage:
+            # the stage's multipliers are taken: a later stage's share
+            stage += 1
+            ns = logic_ns(expr, lambda s: 0.0, shared)
         if any(self._stage(s) != stage for s in reads):
             expr = _Substitute(self, stage).on_value(expr)
-        if shared and not self._at_once:
-            # (logic formed at once may serve a handshake, which needs every
-            # cycle's result)
+        if shared:
             expr = _Products(self, stage, name).on_value(expr)
             inexact = inexact or tiles > 0
         self.tiles += tiles
@@ -587,16 +576,6 @@ class Stages:
         # each product's bits are the low bits of the wider one
         self.m.d.comb += [signal.eq(product) for _, (signal, _) in group]
         return product
-
-    @contextmanager
-    def at_once(self):
-        """Nodes formed within stay in stage 0, however deep: logic whose
-        result is needed in the cycle of its inputs (a handshake)."""
-        saved, self._at_once = self._at_once, True
-        try:
-            yield
-        finally:
-            self._at_once = saved
 
     def signals(self, values):
         """``values`` (a value, or nested dicts and lists of them) with each

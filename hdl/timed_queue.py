@@ -3,15 +3,11 @@ are written: the latency and capacity of a pipeline stage, as one part."""
 
 from __future__ import annotations
 
-from amaranth.hdl import Array, Module, Mux, Signal, unsigned
+from amaranth.hdl import Array, Module, Mux, Signal
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 
 __all__ = ["TimedQueue"]
-
-#: width of the cycle counter (runs of up to 2**31 cycles)
-TIME_BITS = 32
-
 
 class TimedQueue(wiring.Component):
     """A FIFO of ``depth`` entries, each readable ``delay`` cycles after the
@@ -64,21 +60,22 @@ class TimedQueue(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         depth = self.depth
-        now = Signal(unsigned(TIME_BITS))
-        m.d.sync += now.eq(now + 1)
         # entries need no reset: only the `count` of them are ever read
         data = Array(Signal(self.layout, name=f"entry_{k}", reset_less=True)
                      for k in range(depth))
-        due = Array(Signal(unsigned(TIME_BITS), name=f"due_{k}", reset_less=True)
-                    for k in range(depth))
         head = Signal(range(depth))
         tail = Signal(range(depth))
         count = Signal(range(depth + 1))
+        # every entry waits the same `delay`, so the entries that are due are
+        # the oldest ones, and counting them is enough: `o.valid` is then a
+        # register's test, not a comparison of times (the row unit's
+        # handshake starts from it)
+        due = Signal(range(depth + 1))
 
         read = Signal()
         write = Signal()
         m.d.comb += [
-            self.o.valid.eq((count != 0) & (now >= due[head])),
+            self.o.valid.eq(due != 0),
             self.o.payload.eq(data[head]),
             read.eq(self.o.valid & self.o.ready),
         ]
@@ -88,22 +85,25 @@ class TimedQueue(wiring.Component):
             m.d.comb += self.i.ready.eq(count < depth)
         m.d.comb += write.eq(self.i.valid & self.i.ready)
 
+        # wrote[k]: an entry was written k + 1 cycles ago, in slot[k]
+        ago = max(self.late, self.delay - 1)
+        wrote = [Signal(name=f"wrote_{k}") for k in range(ago)]
+        slot = [Signal(range(depth), name=f"slot_{k}", reset_less=True)
+                for k in range(self.late)]
+        m.d.sync += [w.eq(w_prev) for w, w_prev in zip(wrote, [write, *wrote], strict=False)]
+        m.d.sync += [s.eq(s_prev) for s, s_prev in zip(slot, [tail, *slot], strict=False)]
+        # the entry written `delay` cycles before the next one becomes due then
+        matures = wrote[self.delay - 2] if self.delay >= 2 else write
+        m.d.sync += due.eq(due + matures - read)
+
         def following(ptr):
             return Mux(ptr == depth - 1, 0, ptr + 1)
 
         with m.If(write):
-            m.d.sync += [due[tail].eq(now + self.delay), tail.eq(following(tail))]
+            m.d.sync += tail.eq(following(tail))
         if self.late:
-            # the slots written 1 .. late cycles ago, and whether they were
-            slots = [(Signal(name=f"wrote_{k}"),
-                      Signal(range(depth), name=f"slot_{k}", reset_less=True))
-                     for k in range(self.late)]
-            m.d.sync += [slots[0][0].eq(write), slots[0][1].eq(tail)]
-            for (w, s), (w_prev, s_prev) in zip(slots[1:], slots, strict=False):
-                m.d.sync += [w.eq(w_prev), s.eq(s_prev)]
-            wrote, slot = slots[-1]
-            with m.If(wrote):
-                m.d.sync += data[slot].eq(self.late_payload)
+            with m.If(wrote[self.late - 1]):
+                m.d.sync += data[slot[self.late - 1]].eq(self.late_payload)
         else:
             with m.If(write):
                 m.d.sync += data[tail].eq(self.i.payload)

@@ -10,7 +10,7 @@ from arcshade.model.geometry import EDGE_ENDS
 
 from .arc import ArcLogic
 from .divider import divmod_unsigned
-from .edge_walker import walker_layout, walker_start
+from .edge_walker import row_flags, walker_layout, walker_start
 from .fixed import fixed_shape, node
 from .records import LANES, TRI_BITS, coef_layout, diff_format, lanes_of, state_format
 from .scaled import EXP_BITS, SValue
@@ -93,6 +93,10 @@ def setup_layout(cfg: PipelineConfig) -> data.StructLayout:
         "first_row": signed(ROW_BITS),
         "rows": unsigned(ROW_BITS),
         "mid_y": coord,  # V1.y: rows above it use edge 1, the rest edge 2
+        # row 0's flags (edge_walker.row_flags): the row unit's handshake
+        # reads them at once, as a register, when it takes the triangle
+        "first_visible": unsigned(1),
+        "first_short_is_1": unsigned(1),
         "edges": data.ArrayLayout(edge_layout(cfg), 3),
         "k": scaled_layout(cfg),  # per-triangle mode: the polygon's k
         "inv_m": scaled_layout(cfg),  # and 1 / (longest scanline)
@@ -239,10 +243,19 @@ def triangle_fields(m: Module, cfg: PipelineConfig, x, y, n, height: int) -> dic
     return out
 
 
-def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
+def first_row_flags(m: Module, cfg: PipelineConfig, out: dict, width: int) -> dict:
+    """The record ``out``'s (a dict for :func:`setup_layout`, its edges
+    formed) flags of row 0, to add to it."""
+    walkers = [edge["walk"] for edge in out["edges"]]
+    visible, short_is_1 = row_flags(m, cfg, walkers, [w["bound"] for w in walkers],
+                                    out["first_row"], out["mid_y"], width)
+    return {"first_visible": visible, "first_short_is_1": short_is_1}
+
+
+def triangle_setup(m: Module, cfg: PipelineConfig, rec, width: int, height: int) -> dict:
     """The setup logic of one triangle record (a view of
-    :func:`triangle_layout`), all three edges at once: a dict of values for
-    :func:`setup_layout`."""
+    :func:`triangle_layout`), all three edges at once, for a screen of
+    ``width`` x ``height``: a dict of values for :func:`setup_layout`."""
     x, y, n = sort_vertices(m, cfg, rec)
     out = triangle_fields(m, cfg, x, y, n, height)
     edges = [edge_setup(m, cfg, (x[t], y[t], n[t]), (x[b], y[b], n[b]),
@@ -250,6 +263,7 @@ def triangle_setup(m: Module, cfg: PipelineConfig, rec, height: int) -> dict:
              for e, (t, b) in enumerate(EDGE_ENDS.tolist())]
     flags = [needs_subdivision(cfg, chord) for _, chord in edges]
     out.update(tri=rec.tri, edges=[e for e, _ in edges], subdivide=sum(flags) != 0)
+    out.update(first_row_flags(m, cfg, out, width))
     return out
 
 
@@ -258,7 +272,7 @@ EDGE_CYCLES = len(EDGE_ENDS)
 
 
 def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
-                          height: int) -> dict:
+                          width: int, height: int) -> dict:
     """:func:`triangle_setup` with one edge datapath for the three edges: in
     a cycle with ``enable`` and ``step == e`` it forms edge ``e``, keeping
     edges 0 and 1 in registers. In the cycle with ``step == 2`` the dict
@@ -291,6 +305,7 @@ def shared_triangle_setup(m: Module, cfg: PipelineConfig, rec, step, enable,
     with m.If(enable):
         m.d.sync += flagged.eq(flag | ((step != 0) & flagged))
     out.update(tri=tri, edges=[*kept, edge], subdivide=flagged | flag)
+    out.update(first_row_flags(m, cfg, out, width))
     return out
 
 

@@ -80,7 +80,7 @@ def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
     if block == "setup":
         from arcshade.hdl.pipeline import TriangleSetup
 
-        return TriangleSetup(cfg, height)
+        return TriangleSetup(cfg, width, height)
     if block == "rows":
         from arcshade.hdl.row_unit import RowUnit
 

@@ -99,18 +99,6 @@ def test_only_the_bits_read_are_delayed():
     assert cut.registers <= 4 * cut.depth + len(a) + len(b)
 
 
-@scratch
-def test_logic_formed_at_once_may_not_read_a_later_stage():
-    m = Module()
-    x = Signal(16)
-    with Stages(m, 2.0) as cut:
-        y = node(m, x * x)
-        z = node(m, y * y)  # a stage after y's
-        with pytest.raises(ValueError, match="must be formed at once reads stage"):
-            with cut.at_once():
-                node(m, z + 1)
-
-
 def test_the_delay_estimate_ranks_operations():
     """A multiply costs more than an add, an add more than a select, wider
     adds more than narrow ones, and a chain the sum of its parts."""
@@ -242,17 +230,6 @@ def test_products_spread_over_the_stages_that_share_them():
     assert got == {t: sum_reference(c[0], c[1:]) for t, c in cases.items()}
     assert sorted(cut._stage_tiles.values()) == [0] * (len(cut._stage_tiles) - CHAIN) + [1] * CHAIN
     assert cut.multipliers == (CHAIN // 2, CHAIN)
-
-
-@scratch
-def test_logic_formed_at_once_may_not_read_shared_multipliers():
-    m = Module()
-    x, valid = Signal(16), Signal()
-    with Stages(m, 100.0, interval=2, valid=valid) as cut:
-        y = node(m, x * x)  # shared: right only for valid inputs
-        with pytest.raises(ValueError, match="must be formed at once reads shared multipliers"):
-            with cut.at_once():
-                node(m, y + 1)
 
 
 def test_shared_multipliers_never_feed_each_other():

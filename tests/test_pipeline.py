@@ -107,7 +107,7 @@ def test_setup_flags_the_triangles_the_model_flags(interval):
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, 4)
     want = golden(frame, cfg).interp.subdivide
     words = [pack(triangle_layout(cfg), r) for r in triangle_records(verts, scene.normals, cfg)]
-    dut = TriangleSetup(cfg, scene.height)
+    dut = TriangleSetup(cfg, scene.width, scene.height)
     got = {}
 
     async def tb(ctx):
@@ -165,7 +165,7 @@ def test_short_latencies_share_multipliers_without_loops(block, timing):
     other, or the design has a combinational loop (which ``rtlil``
     refuses)."""
     cfg = PipelineConfig().replace(timing=timing)
-    rtlil.convert(RowUnit(cfg, 64, 4) if block == "rows" else TriangleSetup(cfg, 4))
+    rtlil.convert(RowUnit(cfg, 64, 4) if block == "rows" else TriangleSetup(cfg, 64, 4))
 
 
 def test_a_reset_mid_stream_leaves_nothing_behind():

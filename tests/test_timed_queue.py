@@ -104,7 +104,7 @@ def test_the_setup_stage_hands_off_as_a_queue_written_on_acceptance(interval):
     cfg = CONFIGS["narrow"][0].replace(timing={"setup_queue": 2, "setup_interval": interval,
                                                "setup_cycles": 5})
     t = cfg.timing
-    dut = TriangleSetup(cfg, height=64)
+    dut = TriangleSetup(cfg, width=64, height=64)
     assert dut.shares_edges == (interval >= 3)
     ref = ReferenceQueue(t.setup_queue, t.setup_cycles, free_on_read=True)
     steps = pattern(7, 160, 0.7, 0.4)
@@ -145,4 +145,4 @@ def test_the_setup_stage_needs_its_input_register():
     # this instance only, past the configuration's own check
     object.__setattr__(cfg, "timing", dataclasses.replace(cfg.timing, setup_cycles=1))
     with pytest.raises(ConfigError, match="setup_cycles = 1: the RTL pipeline needs at least 2"):
-        Fragment.get(TriangleSetup(cfg, height=64), None)
+        Fragment.get(TriangleSetup(cfg, width=64, height=64), None)
