@@ -10,7 +10,7 @@ import pytest
 from amaranth.hdl import Mux, Signal
 from arcshade.hdl.edge_walker import (
     _widths,
-    covers_screen,
+    row_flags,
     span_bounds,
     walker_layout,
     walker_next,
@@ -49,14 +49,17 @@ def oriented(verts) -> np.ndarray:
 def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
     """Each triangle's first ``ROWS`` rows from the walkers (started at its
     first row, then stepped), against the raster: the same ``[lo, hi)``
-    wherever either covers a pixel, and :func:`covers_screen` where the
-    interval, clipped to a screen ``SCREEN`` wide, holds a pixel. One
-    simulation for all triangles."""
+    wherever either covers a pixel; and the row's flags
+    (:func:`row_flags`): visible where the row is on the screen (``y >=
+    0``) and its interval, clipped to a screen ``SCREEN`` wide, holds a
+    pixel, and short edge 1 where its centre is above the middle vertex's
+    ``y``. One simulation for all triangles."""
     s = cfg.formats.subpixel_bits
     coord = fixed_shape(cfg.formats.coord)
     xs = [Signal(coord, name=f"x{k}") for k in range(3)]
     ys = [Signal(coord, name=f"y{k}") for k in range(3)]
     y_first = Signal(range(-(1 << 13), 1 << 13))
+    mid_y = Signal(coord)
 
     def build(m):
         walkers = []
@@ -68,28 +71,33 @@ def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
             walkers.append(w)
         state = [(w.bound, w.rem) for w in walkers]
         out = []
-        for _ in range(ROWS):
+        for r in range(ROWS):
             out += span_bounds(m, walkers, [b for b, _ in state])
-            out.append(covers_screen(m, walkers, [b for b, _ in state], SCREEN))
+            out += row_flags(m, cfg, walkers, [b for b, _ in state], y_first + r, mid_y, SCREEN)
             state = [walker_next(m, w, *now) for w, now in zip(walkers, state, strict=True)]
         return out
 
     inputs = {**{f"x{k}": xs[k] for k in range(3)}, **{f"y{k}": ys[k] for k in range(3)},
-              "y_first": y_first}
+              "y_first": y_first, "mid_y": mid_y}
     tris = [oriented(t) for t in triangles]
     cases = [{**{f"x{k}": int(v[k, 0]) for k in range(3)},
               **{f"y{k}": int(v[k, 1]) for k in range(3)},
-              "y_first": int(first_row(v[:, 1].min(), s))} for v in tris]
+              "y_first": int(first_row(v[:, 1].min(), s)),
+              "mid_y": int(np.sort(v[:, 1])[1])} for v in tris]
     results = evaluate(build, inputs, cases)
-    for v, got in zip(tris, results, strict=True):
+    one, half = 1 << s, (1 << s) >> 1
+    for v, case, got in zip(tris, cases, results, strict=True):
         ras = rasterise(v[None], 1 << 13, 1 << 13, s)
         for r in range(min(ROWS, ras.lo.size)):
-            lo, hi, covers = got[3 * r: 3 * r + 3]
+            lo, hi, visible, short_is_1 = got[4 * r: 4 * r + 4]
             if ras.hi[r] > ras.lo[r] or hi > lo:
                 assert (lo, hi) == (ras.lo[r], ras.hi[r]), (v.tolist(), r)
-            # the row's handshake: the interval clipped to the screen holds a pixel
+            # the row's handshake: a screen row whose interval, clipped to
+            # the screen, holds a pixel
+            y = case["y_first"] + r
             x0, x1 = np.clip([ras.lo[r], ras.hi[r]], 0, SCREEN)
-            assert covers == (x1 > x0), (v.tolist(), r)
+            assert visible == (y >= 0 and x1 > x0), (v.tolist(), r)
+            assert short_is_1 == (y * one + half < case["mid_y"]), (v.tolist(), r)
 
 
 coordinate = st.integers(-LIMIT, LIMIT)
