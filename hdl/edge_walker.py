@@ -117,7 +117,8 @@ def covers_screen(m: Module, walkers, bounds, width: int) -> Value:
     width)``, holds a pixel, with narrower logic: each bound is clipped
     first (clipping is monotone, so the clipped greatest bound is the
     greatest clipped bound), and the clipped bounds compare as words of the
-    screen's width. A row's handshake waits for this, not for the interval."""
+    screen's width. A row's handshake reads this (:func:`row_flags`), a row
+    ahead, not the interval."""
     narrow = unsigned(max(width, 1).bit_length())
     lo, hi = Const(0, narrow), Const(width, narrow)
     flat_out = Value.cast(0)

@@ -300,7 +300,7 @@ class RowLogic(wiring.Component):
         visible, short_is_1 = self.visible, self.short_is_1
         y = node(m, tri.first_row + self.r)
         py = node(m, y * one + half)
-        # -- the row's span ------------------------------------------------------
+        # -- the row's span ---------------------------------------------------
         lo, hi = span_bounds(m, walkers, bounds)
         x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
         x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))

@@ -85,9 +85,9 @@ class TimedQueue(wiring.Component):
             m.d.comb += self.i.ready.eq(count < depth)
         m.d.comb += write.eq(self.i.valid & self.i.ready)
 
-        # wrote[k]: an entry was written k + 1 cycles ago, in slot[k]
-        ago = max(self.late, self.delay - 1)
-        wrote = [Signal(name=f"wrote_{k}") for k in range(ago)]
+        # wrote[k]: an entry was written k + 1 cycles ago, in slot[k]; the
+        # chain is long enough for both (late < delay)
+        wrote = [Signal(name=f"wrote_{k}") for k in range(self.delay - 1)]
         slot = [Signal(range(depth), name=f"slot_{k}", reset_less=True)
                 for k in range(self.late)]
         m.d.sync += [w.eq(w_prev) for w, w_prev in zip(wrote, [write, *wrote], strict=False)]
