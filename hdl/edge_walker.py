@@ -101,15 +101,24 @@ def span_bounds(m: Module, walkers, bounds) -> tuple[Value, Value]:
     """A row's covered interval ``[lo, hi)``, unclipped, from the three
     walkers (views or dicts of :func:`walker_layout`) and their bounds at
     the row (``hi <= lo``: empty)."""
-    lo, hi = Value.cast(-FAR), Value.cast(FAR)
+    bounds = [Value.cast(b) for b in bounds]
+    left = [Value.cast(w["left"]) for w in walkers]
+    right = [Value.cast(w["right"]) for w in walkers]
+    lo = _extreme(m, [node(m, Mux(k, b, -FAR)) for k, b in zip(left, bounds, strict=True)],
+                  lambda a, b: a >= b)
+    hi = _extreme(m, [node(m, Mux(k, b, FAR)) for k, b in zip(right, bounds, strict=True)],
+                  lambda a, b: a <= b)
     flat_out = Value.cast(0)
-    for w, bound in zip(walkers, bounds, strict=True):
-        bound = Value.cast(bound)
-        left, right = Value.cast(w["left"]), Value.cast(w["right"])
-        lo = node(m, Mux(left & (bound > lo), bound, lo))
-        hi = node(m, Mux(right & (bound < hi), bound, hi))
-        flat_out = flat_out | (~left & ~right & (bound < 0))
+    for k_lo, k_hi, bound in zip(left, right, bounds, strict=True):
+        flat_out = flat_out | (~k_lo & ~k_hi & (bound < 0))
     return lo, node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))
+
+
+def _extreme(m: Module, c, beats) -> Value:
+    """The greatest (or least) of three values by ``beats`` (``>=`` or
+    ``<=``), from their three comparisons at once rather than in a chain."""
+    b01, b02, b12 = (node(m, beats(c[i], c[j])) for i, j in ((0, 1), (0, 2), (1, 2)))
+    return node(m, Mux(b01 & b02, c[0], Mux(~b01 & b12, c[1], c[2])))
 
 
 def covers_screen(m: Module, walkers, bounds, width: int) -> Value:
