@@ -23,9 +23,10 @@ remainders reach ``d``: ``(n + delta) // d = n // d + delta // d + c``,
 
 from __future__ import annotations
 
-from amaranth.hdl import Const, Module, Mux, Value, signed, unsigned
+from amaranth.hdl import Module, Mux, Value, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import PipelineConfig
+from arcshade.model.raster import centre
 
 from .divider import divmod_floor
 from .fixed import fixed_shape, node
@@ -73,7 +74,7 @@ def walker_start(m: Module, cfg: PipelineConfig, a, b, y_first) -> dict:
     dx, dy = node(m, Value.cast(bx) - ax), node(m, Value.cast(by) - ay)
     top_left = (dy < 0) | ((dy == 0) & (dx > 0))
     thresh = Mux(top_left, 0, 1)
-    py = node(m, Value.cast(y_first) * one + half)
+    py = node(m, centre(Value.cast(y_first), s))
     need = node(m, thresh - (dx * (py - ay) - dy * (half - ax)))
     left, right = node(m, dy < 0), node(m, dy > 0)  # alpha = -dy one
     d = node(m, Mux(dy < 0, -dy, dy) * one, unsigned(divisor_bits))
@@ -129,15 +130,19 @@ def covers_screen(m: Module, walkers, bounds, width: int) -> Value:
     screen's width. A row's handshake reads this (:func:`row_flags`), a row
     ahead, not the interval."""
     narrow = unsigned(max(width, 1).bit_length())
-    lo, hi = Const(0, narrow), Const(width, narrow)
+    los, his = [], []
     flat_out = Value.cast(0)
     for w, bound in zip(walkers, bounds, strict=True):
         bound = Value.cast(bound)
         clipped = node(m, Mux(bound < 0, 0, Mux(bound > width, width, bound)), narrow)
         left, right = Value.cast(w["left"]), Value.cast(w["right"])
-        lo = node(m, Mux(left & (clipped > lo), clipped, lo))
-        hi = node(m, Mux(right & (clipped < hi), clipped, hi))
+        # 0 and width are the clip's own limits: a walker that bounds no side
+        # leaves that side at the screen's edge
+        los.append(node(m, Mux(left, clipped, 0), narrow))
+        his.append(node(m, Mux(right, clipped, width), narrow))
         flat_out = flat_out | (~left & ~right & (bound < 0))
+    lo = _extreme(m, los, lambda a, b: a >= b)
+    hi = _extreme(m, his, lambda a, b: a <= b)
     return node(m, ~flat_out & (hi > lo))
 
 
@@ -148,6 +153,6 @@ def row_flags(m: Module, cfg: PipelineConfig, walkers, bounds, y, mid_y,
     (a screen row, ``y >= 0``, that :func:`covers_screen`), and whether it
     uses short edge 1 (its centre above ``mid_y``, the middle vertex's y)."""
     s = cfg.formats.subpixel_bits
-    py = node(m, Value.cast(y) * (1 << s) + ((1 << s) >> 1))
+    py = node(m, centre(Value.cast(y), s))
     visible = node(m, (Value.cast(y) >= 0) & covers_screen(m, walkers, bounds, width))
     return visible, node(m, py < mid_y)

@@ -7,6 +7,7 @@ from amaranth.hdl import Cat, Module, Mux, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
+from arcshade.model.raster import centre
 
 from .arc import ArcLogic, tiled_product
 from .edge_walker import row_flags, span_bounds, walker_layout, walker_next
@@ -290,7 +291,6 @@ class RowLogic(wiring.Component):
         f = cfg.formats
         p = cfg.method.lookahead
         s = f.subpixel_bits
-        one, half = 1 << s, (1 << s) >> 1
         al = ArcLogic(m, cfg)
 
         tri = self.tri
@@ -299,7 +299,7 @@ class RowLogic(wiring.Component):
         w = self.width
         visible, short_is_1 = self.visible, self.short_is_1
         y = node(m, tri.first_row + self.r)
-        py = node(m, y * one + half)
+        py = node(m, centre(y, s))
         # -- the row's span ---------------------------------------------------
         lo, hi = span_bounds(m, walkers, bounds)
         x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
@@ -327,7 +327,7 @@ class RowLogic(wiring.Component):
             return g, edge_field(side_is_long, "recip")
 
         shift = OFFSET_RECIP_BITS - f.offset_frac
-        g_l, recip_l = g_at(long_left, lo * one + half)
+        g_l, recip_l = g_at(long_left, centre(lo, s))
         d_l = node(m, tiled_product(m, g_l, recip_l) >> shift)
 
         # -- the span start -------------------------------------------------
@@ -337,7 +337,7 @@ class RowLogic(wiring.Component):
         else:
             # the right offset only sizes the span's length: formed where it
             # is read, so that no multiplier is shared with a dead product
-            g_r, recip_r = g_at(~long_left, (hi - 1) * one + half)
+            g_r, recip_r = g_at(~long_left, centre(hi - 1, s))
             d_r = node(m, tiled_product(m, node(m, -g_r), recip_r) >> shift)
             length = node(m, ((hi - 1 - lo) << f.offset_frac) + d_l + d_r)
             inv = al.scaled(Mux(length < 0, 0, length), -f.offset_frac).recip(m)

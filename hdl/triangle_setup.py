@@ -7,6 +7,7 @@ from amaranth.hdl import Array, Const, Module, Mux, Signal, Value, signed, unsig
 from amaranth.lib import data
 from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
 from arcshade.model.geometry import EDGE_ENDS
+from arcshade.model.raster import centre
 
 from .arc import ArcLogic
 from .divider import divmod_unsigned
@@ -162,13 +163,13 @@ def edge_setup(m: Module, cfg: PipelineConfig, top, bot, reverse, y_first) -> tu
     from the triangle's first row ``y_first``."""
     f = cfg.formats
     s = f.subpixel_bits
-    one, half = 1 << s, (1 << s) >> 1
+    one = 1 << s
     al = ArcLogic(m, cfg)
     (xa, ya, na), (xb, yb, nb) = top, bot
     dy = node(m, yb - ya)
     dx = node(m, xb - xa)
     er = node(m, first_row(ya, s))
-    offset = node(m, (er * one + half - ya) << (f.offset_frac - s))
+    offset = node(m, (centre(er, s) - ya) << (f.offset_frac - s))
     inv = al.scaled(one, 0).div(m, al.scaled(dy, 0))
     d = al.short_offset(offset, inv)
     chord = al.chord_x(na, nb)

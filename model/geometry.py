@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .raster import Raster, edge_function, first_row, rasterise
+from .raster import Raster, centre, edge_function, first_row, rasterise
 
 __all__ = ["Frame", "EDGE_ENDS"]
 
@@ -98,7 +98,6 @@ class Frame:
         verts = np.asarray(verts, dtype=np.int64).reshape(-1, 3, 2)
         normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3, 3)
         t = verts.shape[0]
-        one, half = 1 << subpixel_bits, (1 << subpixel_bits) >> 1
         # sort by y, then x: a stable key that the RTL's comparators reproduce
         key = verts[..., 1] * (1 << 24) + verts[..., 0]
         order = np.argsort(key, axis=1, kind="stable")
@@ -114,7 +113,7 @@ class Frame:
         edge_dy = y[:, bot] - y[:, top]
         edge_dx = x[:, bot] - x[:, top]
         edge_first = first_row(y[:, top], subpixel_bits)
-        edge_offset = one * edge_first + half - y[:, top]
+        edge_offset = centre(edge_first, subpixel_bits) - y[:, top]
 
         raster = rasterise(sv, width, height, subpixel_bits)
         nrows = raster.rows_per_tri
@@ -122,7 +121,7 @@ class Frame:
         edge_rows = np.stack([nrows, above_mid, nrows - above_mid], axis=1)
 
         tri, ry = raster.tri, raster.y
-        py = one * ry + half
+        py = centre(ry, subpixel_bits)
         short = np.where(py < y[tri, 1], 1, 2)
         ll = long_left[tri]
         left = np.where(ll, 0, short)
@@ -136,8 +135,8 @@ class Frame:
             # the sorted edge runs downwards, so -E_ab is positive right of it
             return -edge_function(a, b, px, py)
 
-        g_left = g_at(left, one * raster.lo + half)
-        g_right = g_at(right, one * (raster.hi - 1) + half)
+        g_left = g_at(left, centre(raster.lo, subpixel_bits))
+        g_right = g_at(right, centre(raster.hi - 1, subpixel_bits))
         steps = np.where(raster.x1 > raster.x0, raster.x1 - raster.lo, 0)
         return cls(
             sv, sn, order, long_left, edge_dy, edge_dx, edge_first, edge_offset, edge_rows,

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Raster", "rasterise", "edge_function", "first_row", "last_row"]
+__all__ = ["Raster", "rasterise", "edge_function", "centre", "first_row", "last_row"]
 
 
 def edge_function(a, b, px, py):
@@ -41,6 +41,16 @@ def edge_function(a, b, px, py):
     against ``a[..., 0]``.
     """
     return (b[..., 0] - a[..., 0]) * (py - a[..., 1]) - (b[..., 1] - a[..., 1]) * (px - a[..., 0])
+
+
+def centre(index, subpixel_bits: int):
+    """The coordinate of pixel (or row) ``index``'s centre, ``index + 1/2``
+    with ``subpixel_bits`` fraction bits.
+
+    ``index`` is an integer array (any shape) or an Amaranth value: the one
+    expression serves the golden model and the RTL alike.
+    """
+    return index * (1 << subpixel_bits) + ((1 << subpixel_bits) >> 1)
 
 
 def first_row(ycoord, subpixel_bits: int):
@@ -137,7 +147,7 @@ def rasterise(verts, width: int, height: int, subpixel_bits: int = 4) -> Raster:
     tri = np.repeat(np.arange(t), nrows)
     start = np.cumsum(nrows) - nrows
     y = y_first[tri] + (np.arange(tri.size) - start[tri])
-    py = one * y + half
+    py = centre(y, subpixel_bits)
 
     lo = np.full(tri.size, np.iinfo(np.int64).min // 4)
     hi = np.full(tri.size, np.iinfo(np.int64).max // 4)

@@ -26,7 +26,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from arcshade.model.raster import rasterise
+from arcshade.model.raster import centre, first_row, last_row, rasterise
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -205,6 +205,20 @@ def test_subpixel_bits_zero_is_refused():
     tri = np.array([[[0, 0], [4, 0], [0, 1]]])
     with pytest.raises(ValueError, match="subpixel_bits"):
         rasterise(tri, 8, 8, subpixel_bits=0)
+
+
+@pytest.mark.parametrize("sub", [1, 2, 4, 7])
+def test_centre_is_index_plus_half_and_its_own_row(sub):
+    # in doubled coordinates the centre of index i is exactly 2 i + 1; and a
+    # row's centre is both the first and the last row centre at that y
+    i = np.arange(-40, 41)
+    c = centre(i, sub)
+    assert np.array_equal(2 * c, (2 * i + 1) << sub)
+    assert np.array_equal(first_row(c, sub), i)
+    assert np.array_equal(last_row(c, sub), i)
+    # one coordinate step past the centre moves the first row on, not the last
+    assert np.array_equal(first_row(c + 1, sub), i + 1)
+    assert np.array_equal(last_row(c - 1, sub), i - 1)
 
 
 def test_matches_brute_force_seeded_bulk():
