@@ -39,6 +39,8 @@ class TimedQueue(wiring.Component):
     """
 
     def __init__(self, layout, depth: int, delay: int, free_on_read: bool, late: int = 0):
+        if depth < 1 or delay < 1 or not 0 <= late < delay:
+            self._MustUse__silence = True  # refused: there is nothing to elaborate
         if depth < 1 or delay < 1:
             raise ValueError("a TimedQueue needs depth >= 1 and delay >= 1")
         if not 0 <= late < delay:

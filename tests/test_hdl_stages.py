@@ -80,15 +80,19 @@ def test_a_pipelined_block_gives_each_cycles_result_stages_later(stages):
         assert cut.registers == 0 and cut.budget == math.inf
 
 
-#: the trial modules below are built to be inspected, not elaborated
-scratch = pytest.mark.filterwarnings("ignore:.*created but never used")
+def trial_module() -> Module:
+    """A module built to be inspected, never elaborated: silenced, since
+    Amaranth warns of an unused one when it is collected, which may be
+    during a later test."""
+    m = Module()
+    m._MustUse__silence = True
+    return m
 
 
-@scratch
 def test_only_the_bits_read_are_delayed():
     """A late stage that reads a 4-bit field of a 64-bit record delays 4
     bits, not the record."""
-    m = Module()
+    m = trial_module()
     record = Signal(64)
     with Stages(m, 2.0) as cut:
         a = node(m, record[:8] + 1)
@@ -254,12 +258,11 @@ def test_shared_multipliers_never_feed_each_other():
     assert cut.multipliers == (6, 10)
 
 
-@scratch
 def test_a_product_nothing_reads_shares_no_multiplier():
     """A product that the outputs do not read would pair with one that they
     do, saving a multiplier that synthesis removes anyway, and its operands'
     multiplexers would stay: it keeps a multiplier of its own."""
-    m = Module()
+    m = trial_module()
     x, y, z = (Signal(signed(12), name=n) for n in "xyz")
     with Stages(m, 5.0, interval=2, valid=Signal()) as cut:
         live = node(m, x * y)
