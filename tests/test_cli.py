@@ -10,7 +10,10 @@ import tomllib
 
 import numpy as np
 import pytest
+from arcshade.model.config import PipelineConfig
 from arcshade.sim.cli import main
+
+from .hard_cases import toml_of
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -181,8 +184,6 @@ def test_failed_run_keeps_the_previous_good_result(default_run, tmp_path):
 
 
 def test_config_command_prints_the_defaults(capsys):
-    from arcshade.model.config import PipelineConfig
-
     assert main(["config"]) == 0
     text = capsys.readouterr().out
     assert PipelineConfig.from_dict(tomllib.loads(text)) == PipelineConfig()
@@ -229,11 +230,16 @@ def test_outputs_are_byte_identical_across_runs_and_simulators(tmp_path):
     f.write_text(json.dumps({"width": scene.width, "height": scene.height, "triangles": [
         {"v": v.tolist(), "n": n.tolist()}
         for v, n in zip(scene.verts, scene.normals, strict=True)]}))
+    # the configuration and screen of test_simulators' CLI run in Verilator,
+    # so that the two share one build
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text(toml_of(PipelineConfig().replace(method={"subdivide_depth": 0})))
     sims = ["golden", "golden", "pysim"] + (["verilator"] if shutil.which("verilator") else [])
     outs = []
     for i, sim in enumerate(sims):
         out = tmp_path / f"o{i}"
-        assert main(["run", "--triangles", str(f), "--sim", sim, "--out", str(out), "-q"]) == 0
+        assert main(["run", "--triangles", str(f), "--config", str(cfg), "--sim", sim,
+                     "--out", str(out), "-q"]) == 0
         outs.append(out)
     first = outs[0]
     for out in outs[1:]:
