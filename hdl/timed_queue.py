@@ -39,13 +39,12 @@ class TimedQueue(wiring.Component):
     """
 
     def __init__(self, layout, depth: int, delay: int, free_on_read: bool, late: int = 0):
-        if depth < 1 or delay < 1 or not 0 <= late < delay:
+        refusal = ("a TimedQueue needs depth >= 1 and delay >= 1" if depth < 1 or delay < 1
+                   else f"a TimedQueue's payload may come at most delay - 1 = {delay - 1} "
+                   f"cycles after its write, not {late}" if not 0 <= late < delay else None)
+        if refusal is not None:
             self._MustUse__silence = True  # refused: there is nothing to elaborate
-        if depth < 1 or delay < 1:
-            raise ValueError("a TimedQueue needs depth >= 1 and delay >= 1")
-        if not 0 <= late < delay:
-            raise ValueError(f"a TimedQueue's payload may come at most delay - 1 = {delay - 1} "
-                             f"cycles after its write, not {late}")
+            raise ValueError(refusal)
         self.layout = layout
         self.depth = depth
         self.delay = delay

@@ -13,7 +13,14 @@ from amaranth.hdl import Const, Module, Mux, Signal, signed, unsigned
 from amaranth.sim import Simulator
 from arcshade.hdl.divider import divmod_floor
 from arcshade.hdl.fixed import node
-from arcshade.hdl.stages import MIN_STAGE_NS, Stages, logic_ns, multiplier_tiles, pipelined
+from arcshade.hdl.stages import (
+    MIN_STAGE_NS,
+    Stages,
+    _scratch,
+    logic_ns,
+    multiplier_tiles,
+    pipelined,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -80,19 +87,12 @@ def test_a_pipelined_block_gives_each_cycles_result_stages_later(stages):
         assert cut.registers == 0 and cut.budget == math.inf
 
 
-def trial_module() -> Module:
-    """A module built to be inspected, never elaborated: silenced, since
-    Amaranth warns of an unused one when it is collected, which may be
-    during a later test."""
-    m = Module()
-    m._MustUse__silence = True
-    return m
-
-
 def test_only_the_bits_read_are_delayed():
     """A late stage that reads a 4-bit field of a 64-bit record delays 4
     bits, not the record."""
-    m = trial_module()
+    # inspected, never elaborated: silenced, since Amaranth warns of an unused
+    # module when it is collected, which may be during a later test
+    m = _scratch()
     record = Signal(64)
     with Stages(m, 2.0) as cut:
         a = node(m, record[:8] + 1)
@@ -262,7 +262,7 @@ def test_a_product_nothing_reads_shares_no_multiplier():
     """A product that the outputs do not read would pair with one that they
     do, saving a multiplier that synthesis removes anyway, and its operands'
     multiplexers would stay: it keeps a multiplier of its own."""
-    m = trial_module()
+    m = _scratch()  # inspected, never elaborated
     x, y, z = (Signal(signed(12), name=n) for n in "xyz")
     with Stages(m, 5.0, interval=2, valid=Signal()) as cut:
         live = node(m, x * y)
