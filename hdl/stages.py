@@ -187,6 +187,21 @@ def logic_ns(value, arrival, shared: bool = False) -> float:
             + _own_ns(v, shared))
 
 
+def _path_ns(value, shared: bool, leaves: dict, above: float = 0.0) -> float:
+    """:func:`logic_ns` taken apart: fills ``leaves`` with the longest delay
+    from each signal ``value`` reads (by id) to its result, ``above`` added,
+    and returns the delay with every signal arriving at 0. ``logic_ns`` is
+    then ``max(that, max(arrival(s) + leaves[id(s)]))``."""
+    v = Value.cast(value)
+    if isinstance(v, Signal):
+        leaves[id(v)] = max(leaves.get(id(v), 0.0), above)
+        return above
+    if isinstance(v, Const):
+        return above
+    above += _own_ns(v, shared)
+    return max((_path_ns(o, shared, leaves, above) for o in _operands(v)), default=above)
+
+
 def _tiles(value) -> int:
     """The 18 x 18 multipliers of the products in an expression."""
     v = Value.cast(value)
@@ -627,6 +642,88 @@ def in_last_stage(*signals) -> None:
             stages.place(s)
 
 
+class _Probe(Stages):
+    """A build without registers that records where each node's inputs come
+    from, so that :meth:`depth_at` gives the depth a cut of the same logic
+    at another budget would reach, as :class:`Stages` would place it,
+    without building it (:func:`pipelined` searches its budget so).
+
+    ``shared``: the delays as a cut with ``interval`` from 2 estimates them.
+    """
+
+    def __init__(self, shared: bool):
+        super().__init__(_scratch(), math.inf)
+        self._shared = shared
+        # ("node", id, ((read id, ns to the result), ...), ns from 0, tiles),
+        # ("place", id, stage or None), ("view", id, id of what it aligns, stage or None)
+        self._trace: list[tuple] = []
+
+    def node(self, m: Module, expr: Value, shape, name: str) -> Signal:
+        expr = Value.cast(expr)
+        leaves: dict[int, float] = {}
+        own = _path_ns(expr, self._shared, leaves)
+        sig = super().node(m, expr, shape, name)
+        self._trace.append(("node", id(sig), tuple(leaves.items()), own, _tiles(expr)))
+        return sig
+
+    def place(self, sig: Signal, stage: int | None = None) -> Signal:
+        self._trace.append(("place", id(sig), stage))
+        return super().place(sig, stage)
+
+    def align(self, values, stage: int | None = None):
+        # a cut reads aligned values through registers of their own, so
+        # each gets a signal of its own here (wired to the value: no
+        # registers, and the same arrival, as without the probe)
+        def view(v):
+            if isinstance(v, dict):
+                return {k: view(x) for k, x in v.items()}
+            if isinstance(v, list):
+                return [view(x) for x in v]
+            if isinstance(v, Const):
+                return v
+            w = Signal(v.shape(), name=f"{v.name}_aligned")
+            self.m.d.comb += w.eq(v)
+            self._where[id(w)] = (w, *self._where.get(id(v), (v, 0, 0.0))[1:])
+            self._trace.append(("view", id(w), id(v), stage))
+            return w
+
+        return view(self.signals(values))
+
+    def depth_at(self, budget_ns: float, tiles_per_stage: float = math.inf) -> int:
+        """The :attr:`~Stages.depth` of :class:`Stages` at ``budget_ns``
+        and ``tiles_per_stage`` on the recorded logic: :meth:`Stages.node`'s
+        placement, replayed on the record."""
+        if not self._shared:
+            tiles_per_stage = math.inf  # as Stages takes it at interval 1
+        where: dict[int, tuple[int, float]] = {}  # id -> (stage, ns into it)
+        stage_tiles: dict[int, int] = defaultdict(int)
+        depth = 0
+        for event in self._trace:
+            if event[0] == "node":
+                _, sid, reads, own, tiles = event
+                stage = max((where.get(r, (0, 0.0))[0] for r, _ in reads), default=0)
+                arrivals = [(e[1] if e[0] == stage else 0.0, ns)
+                            for r, ns in reads for e in [where.get(r, (0, 0.0))]]
+                ns = max([own] + [a + d for a, d in arrivals])
+                if ns > budget_ns and any(a > 0 for a, _ in arrivals):
+                    stage, ns = stage + 1, own
+                while tiles and stage_tiles[stage] and \
+                        stage_tiles[stage] + tiles > tiles_per_stage:
+                    stage, ns = stage + 1, own
+                stage_tiles[stage] += tiles
+                where[sid] = (stage, ns)
+                depth = max(depth, stage)
+            elif event[0] == "place":
+                _, sid, stage = event
+                where[sid] = (depth if stage is None else stage, 0.0)
+            else:  # an aligned value: itself in its own stage, else a register
+                _, sid, source, stage = event
+                stage = depth if stage is None else stage
+                entry = where.get(source, (0, 0.0))
+                where[sid] = entry if entry[0] == stage else (stage, 0.0)
+        return depth
+
+
 def _scratch() -> Module:
     m = Module()
     m._MustUse__silence = True  # a trial build, never elaborated
@@ -666,7 +763,9 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
     outputs belongs to the build of the module it was given.
 
     The budget comes from a first build without registers (its longest
-    path, over the stages), and grows by a tenth until the cut fits; with
+    path, over the stages), and grows by a tenth until the cut fits, as
+    that build's record replays it (:class:`_Probe`: one build of the cut
+    then, not one per budget tried); with
     ``key`` (hashable: what the logic is built from, with a ``repr`` that
     says all of it), it is remembered, in :data:`kept_budgets` too.
 
@@ -689,17 +788,22 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
     if budget is not None:
         made = _cut(build, stages, budget, interval, valid, per_stage)
     if made is None:
-        with Stages(_scratch(), math.inf) as probe:
-            build(probe.m)
-        budget = max(MIN_STAGE_NS, probe.longest_ns / (stages + 1)) if stages else math.inf
+        with _Probe(shared=interval > 1) as probe:
+            out = build(probe.m)
+            longest, tiles = probe.longest_ns, probe.tiles
+            probe.signals(out)  # as a cut makes its outputs nodes
+        budget = max(MIN_STAGE_NS, longest / (stages + 1)) if stages else math.inf
         per_stage = math.inf
-        while (made := _cut(build, stages, budget, interval, valid, per_stage)) is None:
+        # the search on the probe's record: one build instead of one per try
+        while probe.depth_at(budget) > stages:
             budget *= 1.1
-        for spread in SPREAD if interval > 1 and stages and probe.tiles else ():
-            spread *= probe.tiles / (stages + 1)
-            if (even := _cut(build, stages, budget, interval, valid, spread)) is not None:
-                made, per_stage = even, spread
+        for spread in SPREAD if interval > 1 and stages and tiles else ():
+            spread *= tiles / (stages + 1)
+            if probe.depth_at(budget, spread) <= stages:
+                per_stage = spread
                 break
+        while (made := _cut(build, stages, budget, interval, valid, per_stage)) is None:
+            budget *= 1.1  # (the replay is exact: tests/test_hdl_stages.py)
     if key is not None and (budget, per_stage) != found:
         # searched for: remember it (a budget read back is not written again)
         _budgets[key] = (budget, per_stage)

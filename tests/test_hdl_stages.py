@@ -16,7 +16,10 @@ from arcshade.hdl.fixed import node
 from arcshade.hdl.stages import (
     MIN_STAGE_NS,
     Stages,
+    _Probe,
     _scratch,
+    aligned,
+    in_last_stage,
     logic_ns,
     multiplier_tiles,
     pipelined,
@@ -312,22 +315,98 @@ def test_a_kept_budget_builds_the_same_design_once(tmp_path, monkeypatch):
     monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path))
     monkeypatch.setattr(stages, "kept_budgets", KeptBudgets())
     monkeypatch.setattr(stages, "_budgets", {})
-    cuts = []
-    real_cut = stages._cut
+    cuts, tries = [], []
+    real_cut, real_try = stages._cut, stages._Probe.depth_at
     monkeypatch.setattr(stages, "_cut", lambda *a: cuts.append(a[2]) or real_cut(*a))
+    monkeypatch.setattr(stages._Probe, "depth_at",
+                        lambda self, *a: tries.append(a) or real_try(self, *a))
 
     def design():
         n, d, k = Signal(16), Signal(8), Signal(signed(6))
         block, _, _ = pipelined(lambda m: divide_and_scale(m, n, d, k), 3, key=("toy", 3))
         return rtlil.convert(block, ports=[n, d, k])
 
-    first, searched = design(), len(cuts)
-    assert searched > 1  # the first cut's budget is too tight: it grew
-    stages._budgets.clear()
-    cuts.clear()
-    assert design() == first and len(cuts) == 1
-    for f in (tmp_path / "budgets").iterdir():
-        f.write_text("[1.0")
-    stages._budgets.clear()
-    cuts.clear()
-    assert design() == first and len(cuts) == searched
+    first, searched = design(), len(tries)
+    # the first budget is too tight: it grew, on the probe's record; one cut
+    assert searched > 1 and len(cuts) == 1
+    for kept in (True, False):
+        stages._budgets.clear()
+        cuts.clear()
+        tries.clear()
+        assert design() == first and len(cuts) == 1
+        assert len(tries) == (0 if kept else searched)
+        for f in (tmp_path / "budgets").iterdir():
+            f.write_text("[1.0")  # unreadable: searched again
+
+
+def probe_and_cut_depths(build, budgets, interval=1, valid=None, spreads=(math.inf,)):
+    """The depth :meth:`_Probe.depth_at` replays and the depth a cut by
+    :class:`Stages` reaches, at each budget and products per stage."""
+    with _Probe(shared=interval > 1) as probe:
+        probe.signals(build(probe.m))
+    out = []
+    for budget in budgets:
+        for spread in spreads:
+            m = _scratch()
+            with Stages(m, budget, interval, valid, spread) as cut:
+                cut.signals(build(m))
+            out.append((budget, spread, probe.depth_at(budget, spread), cut.depth))
+    return out
+
+
+def mixed_block(m, x, factors, reg):
+    """Products, a division, values aligned to the depth so far part-way
+    (through registers of their own in a cut), and a register placed in
+    the last stage: each way a block tells :class:`Stages` where its
+    values are."""
+    a = node(m, x * factors[0])
+    q, _ = divmod_floor(m, node(m, a[:12] + 3000), factors[1])
+    b, c = aligned([a, node(m, q + x)])
+    in_last_stage(reg)
+    m.d.sync += reg.eq(c)
+    return node(m, product_sum(m, b[:12].as_signed(), factors[2:]) + reg + c * factors[1])
+
+
+@settings(max_examples=40, deadline=None, database=None)
+@given(st.floats(4.0, 80.0), st.sampled_from([1, 2, 3]), st.sampled_from([math.inf, 1, 2, 3]))
+def test_the_probe_replays_the_cut_exactly(budget, interval, spread):
+    """The depth of a cut, replayed from one build's record, is the depth
+    the cut itself reaches, at any budget and spread of products: so the
+    budget search on the record picks what a search by cutting would."""
+    x = Signal(signed(12))
+    factors = [Signal(signed(12), name=f"f{k}") for k in range(CHAIN)]
+    reg = Signal(16)
+    for build in (lambda m: mixed_block(m, x, factors, reg),
+                  lambda m: product_chain(m, x, factors)):
+        ((_, _, replayed, real),) = probe_and_cut_depths(
+            build, [budget], interval, Signal(), [spread])
+        assert replayed == real
+
+
+def test_the_setups_budget_search_replays_its_cuts(monkeypatch):
+    """The default setup (one edge datapath, stages that share multipliers
+    in pairs, products spread): the replayed depth is the cut's at the
+    budget ``pipelined`` found, with the spread it took and without, and a
+    tenth below it, where the cut needs more stages than the setup has."""
+    import arcshade.hdl.pipeline as pipeline
+    from amaranth.hdl import Fragment
+    from arcshade.model.config import PipelineConfig
+
+    calls = []
+
+    def keep(build, stages, key=None, interval=1, valid=None):
+        made = real(build, stages, None, interval, valid)
+        calls.append((build, stages, interval, valid, made[2]))
+        return made
+
+    real = pipeline.pipelined
+    monkeypatch.setattr(pipeline, "pipelined", keep)
+    Fragment.get(pipeline.TriangleSetup(PipelineConfig(), 64, 32), None)
+    ((build, stages, interval, valid, cut),) = calls
+    assert interval == 2 and cut.tiles_per_stage < math.inf  # spread
+    (_, _, replayed, real), (_, _, replayed_at, real_at) = probe_and_cut_depths(
+        build, [cut.budget / 1.1, cut.budget], interval, valid)
+    assert replayed == real > stages >= replayed_at == real_at
+    with _Probe(shared=True) as probe:
+        probe.signals(build(probe.m))
+    assert probe.depth_at(cut.budget, cut.tiles_per_stage) == cut.depth <= stages
