@@ -20,7 +20,7 @@ from .errors import InputError, read_input, shown, shown_key
 from .fixed import FixedFormat, Rounding, WidthError, check_width
 
 __all__ = ["ConfigError", "Mode", "SetupFormula", "Form", "StartStep", "Interpolation",
-           "PipelineConfig"]
+           "PipelineConfig", "FRONT_END_ONLY"]
 
 #: screen coordinates are unsigned with this many integer bits (4096 pixels)
 COORD_INT_BITS = 12
@@ -189,6 +189,12 @@ class Timing:
     pixel_latency: int = 4
 
 
+#: fields the RTL is not elaborated from: the front end splits flagged
+#: triangles up to ``subdivide_depth`` levels before the stream reaches the
+#: pipeline (``subdivide_below`` stays: the setup computes the flag itself)
+FRONT_END_ONLY = {"method": ("subdivide_depth",)}
+
+
 @dataclass(frozen=True)
 class PipelineConfig:
     formats: Formats = field(default_factory=Formats)
@@ -313,6 +319,15 @@ class PipelineConfig:
                 for f in dataclasses.fields(obj)
                 for v in [getattr(obj, f.name)]
             }
+        return out
+
+    def rtl_dict(self) -> dict:
+        """:meth:`to_dict` without the fields that only the front end reads
+        (:data:`FRONT_END_ONLY`): two configurations with equal ``rtl_dict``
+        elaborate the same RTL, so built artefacts are keyed by it."""
+        out = self.to_dict()
+        for section, names in FRONT_END_ONLY.items():
+            out[section] = {k: v for k, v in out[section].items() if k not in names}
         return out
 
     @classmethod

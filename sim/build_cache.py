@@ -1,7 +1,8 @@
 """Built artefacts (Verilog, simulator builds, synthesis results), cached by
 what they are built from.
 
-A key is the hash of the pipeline configuration, the screen size, the
+A key is the hash of the pipeline configuration (the fields the RTL is
+elaborated from: :meth:`PipelineConfig.rtl_dict`), the screen size, the
 artefact's own inputs and the source of the RTL generator itself, so that
 editing the RTL, the model's formats or a harness invalidates exactly the
 builds it affects. The cache lives in ``$ARCSHADE_CACHE`` (default
@@ -47,12 +48,13 @@ def _source_digest() -> str:
 
 def config_key(cfg: PipelineConfig | None, width: int | None, height: int | None,
                **extra) -> str:
-    """A 16-hex-digit key for an artefact built from ``cfg`` at
-    ``width x height`` and from ``extra`` (JSON-serialisable inputs)."""
+    """A 16-hex-digit key for an artefact built from ``cfg``'s RTL at
+    ``width x height`` and from ``extra`` (JSON-serialisable inputs; an
+    artefact that depends on the front end too passes ``cfg.to_dict()``)."""
     blob = json.dumps({
         "arcshade": __version__,
         "source": _source_digest(),
-        "config": cfg.to_dict() if cfg is not None else None,
+        "config": cfg.rtl_dict() if cfg is not None else None,
         "width": width,
         "height": height,
         "extra": extra,

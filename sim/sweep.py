@@ -182,8 +182,10 @@ def _key(point: Point) -> str:
     from .build_cache import config_key
 
     text = Path(point.scene).read_text(encoding="utf-8")
-    return config_key(point.config(), None, None, scene=text, synth=point.synth, kind="sweep",
-                      row_version=ROW_VERSION, **({"cells": True} if point.cells else {}))
+    cfg = point.config()  # its errors and cycles depend on the front end's splits too
+    return config_key(cfg, None, None, run_config=cfg.to_dict(), scene=text, synth=point.synth,
+                      kind="sweep", row_version=ROW_VERSION,
+                      **({"cells": True} if point.cells else {}))
 
 
 def evaluate(point: Point) -> dict:

@@ -64,10 +64,16 @@ def test_each_example_scene_calls_for_its_lanes_and_units(name):
 # the elaborated design
 
 
-def _verilog(cfg, width, height):
-    from arcshade.sim.build_cache import cached_verilog
+def _verilog(cfg):
+    """The Verilog of the pipeline's per-pixel end, which holds its lanes
+    and shading (:func:`~arcshade.hdl.pipeline.pixel_units`, as the
+    pipeline elaborates it): a second or two, where the whole pipeline's
+    takes about a minute."""
+    from amaranth.back import verilog
+    from arcshade.hdl.pipeline import PixelUnits
+    from arcshade.sim.verilog import TOP
 
-    return cached_verilog(cfg, width, height).read_text()
+    return verilog.convert(PixelUnits(cfg), name=TOP, emit_src=False)
 
 
 def _module(text, name):
@@ -84,24 +90,22 @@ def _lanes_in(text, cfg):
     return width // state
 
 
-# sizes shared with other tests' builds where the configuration is the same
-# (the normals scene elaborates the default configuration: test_simulators.py)
-@pytest.mark.parametrize("name, lanes, shading, size", [
-    ("normals", 3, False, (64, 28)), ("sphere", 1, True, (64, 80)), ("vase", 2, True, (64, 80))])
-def test_the_elaborated_design_holds_only_the_scene_effects(name, lanes, shading, size):
+@pytest.mark.parametrize("name, lanes, shading", [
+    ("normals", 3, False), ("sphere", 1, True), ("vase", 2, True)])
+def test_the_elaborated_design_holds_only_the_scene_effects(name, lanes, shading):
     """Read from the generated Verilog: the span unit's state register has
     one word per lane, and a scene without lights has no shading module."""
     sc, scene = _scene(name)
     cfg = (sc.config or PipelineConfig()).replace(effects=scene_effects(scene))
     if name == "normals":
         assert cfg == PipelineConfig()
-    text = _verilog(cfg, *size)
+    text = _verilog(cfg)
     modules = re.findall(r"^module \\?(\S+)", text, re.M)
     assert ("arcshade_pipeline.shading" in modules) is shading
     assert _lanes_in(text, cfg) == lanes
     if name == "vase":  # and --effects all: three lanes and the shading unit
         full = cfg.replace(effects=all_effects(scene))
-        text = _verilog(full, *size)
+        text = _verilog(full)
         assert _lanes_in(text, full) == 3
         assert "arcshade_pipeline.shading" in re.findall(r"^module \\?(\S+)", text, re.M)
 

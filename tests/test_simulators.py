@@ -16,6 +16,7 @@ from arcshade.model.golden import golden
 from arcshade.model.scenes import ScreenTriangles
 from arcshade.sim.cli import main
 from arcshade.sim.cosim import run_rtl
+from arcshade.sim.run import effects_for
 from arcshade.sim.stimulus import expected_pixels, triangle_records
 
 from .hard_cases import CONFIGS, stream, toml_of
@@ -28,14 +29,17 @@ needs_verilator = pytest.mark.skipif(shutil.which("verilator") is None,
 WIDTH, HEIGHT = 64, 28
 
 
-def prepared(name, seed=1, count=6, cases=None):
+def prepared(name, seed=1, count=6, cases=None, shaded=False):
     """The stimulus, the golden model's answer and the cycle model's for a
     stream of hard cases (all, or those listed in ``cases``) and ``count``
-    random triangles."""
+    random triangles; ``shaded``: with the effects ``arcshade run`` gives
+    the stream (its default light)."""
     cfg = CONFIGS[name][0]
     scene = stream(WIDTH, HEIGHT, False, seed=seed, count=count)
     if cases is not None:
         scene = ScreenTriangles(WIDTH, HEIGHT, scene.verts[cases], scene.normals[cases])
+    if shaded:
+        cfg = cfg.replace(effects=effects_for(scene, cfg))
     sb = cfg.formats.subpixel_bits
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, WIDTH, HEIGHT, sb)
@@ -90,7 +94,11 @@ def test_cocotb_bench_fails_on_a_corrupted_expectation(tmp_path):
 @needs_verilator
 @pytest.mark.parametrize("name", ["default", "narrow"])
 def test_verilator_is_bit_and_cycle_exact(name):
-    cfg, scene, verts, frame, gold, cyc = prepared(name, seed=5, count=40)
+    """Normals out (narrow) and, in the default configuration, the shaded
+    pipeline that the CLI tests below build too: one Verilator build for
+    the four default runs of this file (the build cache keys the RTL)."""
+    cfg, scene, verts, frame, gold, cyc = prepared(name, seed=5, count=40,
+                                                   shaded=name == "default")
     res = run_rtl("verilator", frame, verts, scene.normals, cfg, gold, cyc)
     assert res.bit_exact, res.mismatches
     assert res.cycle_exact and res.cycles_rtl == cyc.total
@@ -140,10 +148,12 @@ def test_cli_reports_the_rtl_comparison(sim, tmp_path):
 @needs_verilator
 def test_a_subdivided_scene_stays_bit_exact_in_verilator(tmp_path):
     """A low-poly scene file: the front end splits every triangle; the RTL
-    gets the parts and matches the golden model on every pixel and cycle."""
+    gets the parts and matches the golden model on every pixel and cycle.
+    (Lit as a triangle stream is by default, so that the build is the CLI
+    test's: ``subdivide_depth`` shapes the stream, not the RTL.)"""
     f = tmp_path / "s.toml"
     f.write_text(f'[mesh]\nbuiltin = "icosahedron"\n[camera]\nwidth = {WIDTH}\n'
-                 f'height = {HEIGHT}\nextent = 2.6\n')
+                 f'height = {HEIGHT}\nextent = 2.6\n[[lights]]\ndirection = [0.0, 0.0, 1.0]\n')
     out = tmp_path / "out"
     assert main(["run", str(f), "--sim", "verilator", "--out", str(out), "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
