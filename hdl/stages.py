@@ -190,8 +190,9 @@ def logic_ns(value, arrival, shared: bool = False) -> float:
 def _path_ns(value, shared: bool, leaves: dict, above: float = 0.0) -> float:
     """:func:`logic_ns` taken apart: fills ``leaves`` with the longest delay
     from each signal ``value`` reads (by id) to its result, ``above`` added,
-    and returns the delay with every signal arriving at 0. ``logic_ns`` is
-    then ``max(that, max(arrival(s) + leaves[id(s)]))``."""
+    and returns the delay with every signal arriving at 0. The delay with
+    arrivals is then :func:`_arrival_ns` (``logic_ns`` but for rounding:
+    it sums the same delays in another order)."""
     v = Value.cast(value)
     if isinstance(v, Signal):
         leaves[id(v)] = max(leaves.get(id(v), 0.0), above)
@@ -200,6 +201,28 @@ def _path_ns(value, shared: bool, leaves: dict, above: float = 0.0) -> float:
         return above
     above += _own_ns(v, shared)
     return max((_path_ns(o, shared, leaves, above) for o in _operands(v)), default=above)
+
+
+def _arrival_ns(own: float, leaves, arrival) -> float:
+    """A node's delay from :func:`_path_ns`'s ``own`` and ``leaves`` (pairs
+    of a signal's id and its delay to the result), its signals arriving at
+    ``arrival(id)``."""
+    return max([own] + [arrival(r) + ns for r, ns in leaves])
+
+
+def _placement(stage: int, arrival, own: float, leaves, tiles: int, budget: float,
+               tiles_per_stage: float, stage_tiles) -> tuple[int, float]:
+    """Where a node goes, at the latest ``stage`` of its reads: ``(stage,
+    ns into it)``. One function for :meth:`Stages.node` and the replay of
+    :meth:`_Probe.depth_at`, so that the two place alike, to the bit."""
+    ns = _arrival_ns(own, leaves, arrival)
+    if ns > budget and any(arrival(r) > 0 for r, _ in leaves):
+        # it ends too late in this stage: it starts the next one
+        stage, ns = stage + 1, own
+    while tiles and stage_tiles[stage] and stage_tiles[stage] + tiles > tiles_per_stage:
+        # the stage's multipliers are taken: a later stage's share
+        stage, ns = stage + 1, own
+    return stage, ns
 
 
 def _tiles(value) -> int:
@@ -448,25 +471,19 @@ class Stages:
     def node(self, m: Module, expr: Value, shape, name: str) -> Signal:
         """``expr`` as a signal in the first stage that holds it."""
         reads = list(_signals(expr, {}).values())
-        stage = max((self._stage(s) for s in reads), default=0)
+        start = max((self._stage(s) for s in reads), default=0)
 
-        def arrival(s):
-            entry = self._where.get(id(s))
-            return entry[2] if entry and entry[1] == stage else 0.0
+        def arrival(r):
+            entry = self._where.get(r)
+            return entry[2] if entry and entry[1] == start else 0.0
 
         shared = self.interval > 1
-        ns = logic_ns(expr, arrival, shared)
+        leaves: dict[int, float] = {}
+        own = _path_ns(expr, shared, leaves)
         tiles = _tiles(expr)
         inexact = any(id(s) in self._inexact for s in reads)
-        if ns > self.budget and any(arrival(s) > 0 for s in reads):
-            # it ends too late in this stage: it starts the next one
-            stage += 1
-            ns = logic_ns(expr, lambda s: 0.0, shared)
-        while tiles and self._stage_tiles[stage] and \
-                self._stage_tiles[stage] + tiles > self.tiles_per_stage:
-            # the stage's multipliers are taken: a later stage's share
-            stage += 1
-            ns = logic_ns(expr, lambda s: 0.0, shared)
+        stage, ns = _placement(start, arrival, own, leaves.items(), tiles, self.budget,
+                               self.tiles_per_stage, self._stage_tiles)
         if any(self._stage(s) != stage for s in reads):
             expr = _Substitute(self, stage).on_value(expr)
         if shared:
@@ -700,16 +717,15 @@ class _Probe(Stages):
         depth = 0
         for event in self._trace:
             if event[0] == "node":
-                _, sid, reads, own, tiles = event
-                stage = max((where.get(r, (0, 0.0))[0] for r, _ in reads), default=0)
-                arrivals = [(e[1] if e[0] == stage else 0.0, ns)
-                            for r, ns in reads for e in [where.get(r, (0, 0.0))]]
-                ns = max([own] + [a + d for a, d in arrivals])
-                if ns > budget_ns and any(a > 0 for a, _ in arrivals):
-                    stage, ns = stage + 1, own
-                while tiles and stage_tiles[stage] and \
-                        stage_tiles[stage] + tiles > tiles_per_stage:
-                    stage, ns = stage + 1, own
+                _, sid, leaves, own, tiles = event
+                start = max((where.get(r, (0, 0.0))[0] for r, _ in leaves), default=0)
+
+                def arrival(r, start=start):
+                    entry = where.get(r, (0, 0.0))
+                    return entry[1] if entry[0] == start else 0.0
+
+                stage, ns = _placement(start, arrival, own, leaves, tiles, budget_ns,
+                                       tiles_per_stage, stage_tiles)
                 stage_tiles[stage] += tiles
                 where[sid] = (stage, ns)
                 depth = max(depth, stage)
@@ -720,6 +736,9 @@ class _Probe(Stages):
                 _, sid, source, stage = event
                 stage = depth if stage is None else stage
                 entry = where.get(source, (0, 0.0))
+                if entry[0] > stage:  # as Stages.align refuses it
+                    raise ValueError(f"a value formed in stage {entry[0]} is aligned to "
+                                     f"stage {stage}, before it")
                 where[sid] = entry if entry[0] == stage else (stage, 0.0)
         return depth
 
@@ -802,8 +821,11 @@ def pipelined(build, stages: int, key=None, interval: int = 1, valid: Signal | N
             if probe.depth_at(budget, spread) <= stages:
                 per_stage = spread
                 break
-        while (made := _cut(build, stages, budget, interval, valid, per_stage)) is None:
-            budget *= 1.1  # (the replay is exact: tests/test_hdl_stages.py)
+        made = _cut(build, stages, budget, interval, valid, per_stage)
+        if made is None:  # never: the replay places as Stages does (tests/test_hdl_stages.py)
+            per_stage = math.inf
+            while (made := _cut(build, stages, budget, interval, valid, per_stage)) is None:
+                budget *= 1.1
     if key is not None and (budget, per_stage) != found:
         # searched for: remember it (a budget read back is not written again)
         _budgets[key] = (budget, per_stage)

@@ -383,6 +383,24 @@ def test_the_probe_replays_the_cut_exactly(budget, interval, spread):
         assert replayed == real
 
 
+@pytest.mark.parametrize("interval", [1, 2])
+def test_the_replay_rounds_as_the_cut_does(interval):
+    """A path whose delay falls on the budget to the last bit (1.58 + 1.66
+    + 1.9 ns, none exact in binary): summed in another order than the cut
+    sums it, it could land on the other side. The replay and the cut place
+    by one function, so they agree on both sides of the tie."""
+    x, y, y2, z = Signal(1), Signal(1), Signal(2), Signal(5)
+
+    def build(m):
+        return node(m, (node(m, x + y) + y2) + z)
+
+    with _Probe(shared=interval > 1) as probe:
+        probe.signals(build(probe.m))
+    tie = probe.longest_ns
+    depths = probe_and_cut_depths(build, [tie, math.nextafter(tie, 0.0)], interval, Signal())
+    assert [(replayed, real) for _, _, replayed, real in depths] == [(0, 0), (1, 1)]
+
+
 def test_the_setups_budget_search_replays_its_cuts(monkeypatch):
     """The default setup (one edge datapath, stages that share multipliers
     in pairs, products spread): the replayed depth is the cut's at the
