@@ -8,6 +8,7 @@ the reciprocal, quotient and root. The model's docstrings state the rounding.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from amaranth.hdl import Const, Module, Mux, Value, signed
@@ -47,6 +48,13 @@ def isqrt(m: Module, v: Value) -> Value:
     return root
 
 
+def _lengths(op, bits: int) -> set:
+    """The bit lengths of ``op(a, b)`` over normalised ``bits``-bit
+    mantissas, from its extremes (``op`` is monotone in each operand)."""
+    ends = (1 << (bits - 1), (1 << bits) - 1)
+    return {op(a, b).bit_length() for a in ends for b in ends}
+
+
 def clamp(v: Value, lo: int, hi: int) -> Value:
     return Mux(v < lo, lo, Mux(v > hi, hi, v))
 
@@ -75,6 +83,31 @@ class SValue:
         return cls(mant, node(m, Mux(mant == 0, 0, e)[:EXP_BITS].as_signed()), bits)
 
     @classmethod
+    def from_int_of_length(cls, m: Module, v, scale, bits: int, lengths) -> SValue:
+        """:meth:`from_int` of ``v`` whose bit length is one of ``lengths``
+        (at most two, adjacent) or which is zero: what the product, quotient,
+        reciprocal and root of normalised mantissas give. Where ``from_int``
+        finds the leading one over the whole word and shifts by any amount,
+        one bit selects between two constant shifts, with the same rounding
+        (half up). Any other ``v`` gives a meaningless word: the callers
+        zero those cases, as the model does."""
+        lo, hi = min(lengths), max(lengths)
+        if hi - lo > 1:
+            return cls.from_int(m, v, scale, bits)
+        v = node(m, Value.cast(v).as_unsigned())
+        top = v[hi - 1] if hi > lo and hi <= len(v) else Const(0)
+        sh = lo - bits  # the shift at the lower length, one more at the higher
+
+        def halved(s):  # floor(v * 2**(1 - s)): rounded half up by the + 1 below
+            return v >> (s - 1) if s >= 1 else v << (1 - s)
+
+        r = node(m, ((Mux(top, halved(sh + 1), halved(sh)) + 1) >> 1)[: bits + 1])
+        carry = r[bits]  # rounding up carried into a new bit: renormalise once
+        mant = node(m, Mux(carry, r >> 1, r)[:bits])
+        e = (Value.cast(scale) + Mux(top, sh + 1, sh) + carry).as_signed()
+        return cls(mant, node(m, Mux(mant == 0, 0, e)[:EXP_BITS].as_signed()), bits)
+
+    @classmethod
     def const(cls, mant: int, exp: int, bits: int) -> SValue:
         return cls(Const(mant, bits), Const(exp, signed(EXP_BITS)), bits)
 
@@ -83,7 +116,9 @@ class SValue:
                       Mux(cond, 0, self.exp)[:EXP_BITS].as_signed(), self.bits)
 
     def mul(self, m: Module, other: SValue) -> SValue:
-        return SValue.from_int(m, self.mant * other.mant, self.exp + other.exp, self.bits)
+        b = self.bits
+        return SValue.from_int_of_length(m, self.mant * other.mant, self.exp + other.exp, b,
+                                         _lengths(lambda x, y: x * y, b))
 
     def times_pow2(self, n: int) -> SValue:
         return SValue(self.mant, Mux(self.mant == 0, 0, self.exp + n)[:EXP_BITS].as_signed(),
@@ -93,12 +128,16 @@ class SValue:
         b = self.bits
         q, _ = divmod_unsigned(m, Const(1 << (2 * b), 2 * b + 1),
                                Mux(self.mant == 0, 1, self.mant))
-        return SValue.from_int(m, q, -2 * b - self.exp, b)._zero_where(self.mant == 0)
+        return SValue.from_int_of_length(
+            m, q, -2 * b - self.exp, b, _lengths(lambda x, _: (1 << (2 * b)) // x, b),
+        )._zero_where(self.mant == 0)
 
     def div(self, m: Module, other: SValue) -> SValue:
         b = self.bits
         q, _ = divmod_unsigned(m, self.mant << b, Mux(other.mant == 0, 1, other.mant))
-        return SValue.from_int(m, q, self.exp - other.exp - b, b)._zero_where(other.mant == 0)
+        return SValue.from_int_of_length(
+            m, q, self.exp - other.exp - b, b, _lengths(lambda x, y: (x << b) // y, b),
+        )._zero_where(other.mant == 0)
 
     def sqrt(self, m: Module) -> SValue:
         b = self.bits
@@ -106,7 +145,10 @@ class SValue:
         k = b + (b & 1)
         v = node(m, ((self.mant << odd) << k)[: 2 * b + 2])
         e = self.exp - odd - k
-        return SValue.from_int(m, isqrt(m, v), e >> 1, b)
+        # the root of the least and the greatest mantissa, at either parity
+        lengths = {math.isqrt(x << k).bit_length()
+                   for x in (1 << (b - 1), (1 << b) - 1, 1 << b, (1 << (b + 1)) - 2)}
+        return SValue.from_int_of_length(m, isqrt(m, v), e >> 1, b, lengths)
 
     def one_minus_quarter(self, m: Module) -> SValue:
         f = self.bits + 2

@@ -63,6 +63,43 @@ def test_scaled_op_matches_model(name):
     run_op(model, hdl, 2 if name in ("mul", "div") else 1, rng)
 
 
+EXHAUSTIVE_OPS = {  # name: (model, RTL, operands)
+    "mul": (lambda a, b: a.mul(b), lambda m, a, b: a.mul(m, b), 2),
+    "div": (lambda a, b: a.div(b), lambda m, a, b: a.div(m, b), 2),
+    "recip": (lambda a: a.recip(), lambda m, a: a.recip(m), 1),
+    "sqrt": (lambda a: a.sqrt(), lambda m, a: a.sqrt(m), 1),
+}
+
+
+@pytest.mark.parametrize("bits", [3, 4, 7])
+@pytest.mark.parametrize("name", sorted(EXHAUSTIVE_OPS))
+def test_normalising_ops_match_model_on_every_mantissa(name, bits):
+    """Every normalised mantissa and zero (every pair, for two operands), at
+    an odd and an even exponent: results at both of the bit lengths that
+    ``from_int_of_length`` selects between, and those whose rounding carries
+    into a new bit."""
+    model, hdl, nargs = EXHAUSTIVE_OPS[name]
+    mants = np.array([0, *range(1 << (bits - 1), 1 << bits)], dtype=np.int64)
+    grid = np.meshgrid(*([mants] * nargs), np.array([5, -8]), indexing="ij")
+    ms, exps = [g.ravel() for g in grid[:-1]], grid[-1].ravel()
+    args = [Scaled(mt, np.where(mt == 0, 0, exps - 3 * k), bits) for k, mt in enumerate(ms)]
+    want = model(*args)
+    sigs = [(Signal(unsigned(bits), name=f"m{k}"), Signal(signed(EXP_BITS), name=f"e{k}"))
+            for k in range(nargs)]
+
+    def build(m):
+        r = hdl(m, *[SValue(a, e, bits) for a, e in sigs])
+        return [comb(m, r.mant, unsigned(bits)), comb(m, r.exp, signed(EXP_BITS))]
+
+    inputs = {label: sig for k, (mant, exp) in enumerate(sigs)
+              for label, sig in ((f"m{k}", mant), (f"e{k}", exp))}
+    cases = [{**{f"m{k}": int(a.mant[i]) for k, a in enumerate(args)},
+              **{f"e{k}": int(a.exp[i]) for k, a in enumerate(args)}} for i in range(len(exps))]
+    got = np.array(evaluate(build, inputs, cases))
+    np.testing.assert_array_equal(got[:, 0], want.mant)
+    np.testing.assert_array_equal(got[:, 1], want.exp)
+
+
 def test_from_int_matches_model():
     rng = np.random.default_rng(4)
     v = rng.integers(0, 1 << 50, size=400) >> rng.integers(0, 50, size=400)
