@@ -253,6 +253,16 @@ def _leaves(values):
         yield values
 
 
+def _map_signals(values, f):
+    """``values`` (nested dicts and lists of signals and constants) with
+    ``f`` applied to each signal: the same nesting, constants as they are."""
+    if isinstance(values, dict):
+        return {k: _map_signals(v, f) for k, v in values.items()}
+    if isinstance(values, list):
+        return [_map_signals(v, f) for v in values]
+    return values if isinstance(values, Const) else f(values)
+
+
 class _Substitute(ValueTransformer):
     """Reads of signals from stages before ``stage`` through their delay
     registers: of the bits read only (a field of a record, not the record)."""
@@ -630,17 +640,11 @@ class Stages:
         stage = self.depth if stage is None else stage
 
         def at(v):
-            if isinstance(v, dict):
-                return {k: at(x) for k, x in v.items()}
-            if isinstance(v, list):
-                return [at(x) for x in v]
-            if isinstance(v, Const):
-                return v
             if self._stage(v) > stage:
                 raise ValueError(f"{v.name} is formed in stage {self._stage(v)}, after {stage}")
             return self._copy(v, 0, len(v), stage)
 
-        return at(values)
+        return _map_signals(values, at)
 
 
 def aligned(values):
@@ -692,19 +696,13 @@ class _Probe(Stages):
         # each gets a signal of its own here (wired to the value: no
         # registers, and the same arrival, as without the probe)
         def view(v):
-            if isinstance(v, dict):
-                return {k: view(x) for k, x in v.items()}
-            if isinstance(v, list):
-                return [view(x) for x in v]
-            if isinstance(v, Const):
-                return v
             w = Signal(v.shape(), name=f"{v.name}_aligned")
             self.m.d.comb += w.eq(v)
             self._where[id(w)] = (w, *self._where.get(id(v), (v, 0, 0.0))[1:])
             self._trace.append(("view", id(w), id(v), stage))
             return w
 
-        return view(self.signals(values))
+        return _map_signals(self.signals(values), view)
 
     def depth_at(self, budget_ns: float, tiles_per_stage: float = math.inf) -> int:
         """The :attr:`~Stages.depth` of :class:`Stages` at ``budget_ns``
