@@ -39,20 +39,15 @@ def divmod_unsigned(m: Module, n, d) -> tuple[Value, Value]:
         t = Cat(n[i], rem)  # at most dw + 1 bits: rem < d
         w = len(t)
         low = d[:w] if w < dw else d
+        # one subtraction gives the comparison too: its sign is the borrow
+        diff = node(m, t - low)
         # t < 2**w: where w < dw it can hold d only when d's high bits are zero
-        ge = node(m, _at_least(t, low) & (d[w:] == 0) if w < dw else _at_least(t, low))
-        rem = node(m, Mux(ge, t - low, t)[: min(w, dw)], unsigned(min(w, dw)))
+        ge = node(m, ~diff[-1] & (d[w:] == 0) if w < dw else ~diff[-1])
+        rem = node(m, Mux(ge, diff, t)[: min(w, dw)], unsigned(min(w, dw)))
         bits.append(ge)
     q = node(m, Cat(*reversed(bits)), unsigned(len(n)))
     r = node(m, rem, unsigned(dw)) if len(rem) < dw else rem
     return q, r
-
-
-def _at_least(t: Value, low: Value) -> Value:
-    """``t >= low``; for one-bit words ``t | ~low``, which is the same and,
-    with a constant ``t`` (a reciprocal's leading one), no constant
-    comparison for lint to flag."""
-    return t | ~low if len(t) == len(low) == 1 else t >= low
 
 
 def divmod_floor(m: Module, n, d) -> tuple[Value, Value]:

@@ -42,8 +42,9 @@ def isqrt(m: Module, v: Value) -> Value:
     for i in reversed(range(0, width, 2)):
         rem = ((rem << 2) | v[i : i + 2])[: half + 2]
         trial = ((root << 2) | 1)[: half + 2]
-        ge = node(m, rem >= trial)
-        rem = node(m, Mux(ge, rem - trial, rem)[: half + 2])
+        diff = node(m, rem - trial)  # its sign is the comparison too
+        ge = node(m, ~diff[-1])
+        rem = node(m, Mux(ge, diff, rem)[: half + 2])
         root = node(m, ((root << 1) | ge)[:half])
     return root
 
