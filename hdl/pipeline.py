@@ -13,7 +13,7 @@ from .row_unit import RowUnit
 from .shading_unit import ShadingUnit
 from .span_recurrence import SpanRecurrence
 from .stages import pipelined
-from .timed_queue import TimedQueue
+from .timed_queue import RAM_LEAD, TimedQueue
 from .triangle_setup import (
     EDGE_CYCLES,
     assign,
@@ -102,8 +102,9 @@ class TriangleSetup(wiring.Component):
         spacing = self.edge_spacing
         cycles = (EDGE_CYCLES - 1) * spacing + 1 if self.shares_edges else 1
         # the logic's pipeline stages: the latency left after the input
-        # register and the edge cycles, less the cycle the queue takes
-        depth = t.setup_cycles - cycles - 1
+        # register and the edge cycles, less the cycles the queue takes
+        # (two where the latency leaves them: its entries in block RAM)
+        depth = max(t.setup_cycles - cycles - RAM_LEAD, 0)
         # an accepted triangle is written into the queue at once, and its
         # record `cycles + depth` cycles later, when the logic has formed it
         m.submodules.queue = queue = TimedQueue(setup_layout(cfg), t.setup_queue,

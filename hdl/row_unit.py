@@ -14,7 +14,7 @@ from .edge_walker import row_flags, span_bounds, walker_layout, walker_next
 from .fixed import node
 from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
 from .stages import pipelined
-from .timed_queue import TimedQueue
+from .timed_queue import RAM_LEAD, TimedQueue
 from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
 
 __all__ = ["RowUnit"]
@@ -110,8 +110,9 @@ class RowUnit(wiring.Component):
         # -- the row's arithmetic, in a block of its own (it changes only
         # when the row does)
         # the record comes `depth` cycles after its row is issued, when the
-        # queue's entry for it is due a cycle after that
-        depth = cfg.timing.row_latency - 2
+        # queue's entry for it is due two cycles after that (its entries in
+        # block RAM), or one where the latency leaves no more
+        depth = max(cfg.timing.row_latency - 1 - RAM_LEAD, 0)
         m.submodules.queue = queue = TimedQueue(span_start_layout(cfg), cfg.timing.row_fifo,
                                                 cfg.timing.row_latency - 1, free_on_read=False,
                                                 late=depth)

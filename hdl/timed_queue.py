@@ -3,11 +3,22 @@ are written: the latency and capacity of a pipeline stage, as one part."""
 
 from __future__ import annotations
 
-from amaranth.hdl import Array, Module, Mux, Signal
+from amaranth.hdl import Array, Cat, Module, Mux, Signal, Value
 from amaranth.lib import stream, wiring
+from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
-__all__ = ["TimedQueue"]
+__all__ = ["TimedQueue", "RAM_LEAD"]
+
+#: how many cycles before an entry is due its payload must be written for
+#: the queue to keep its entries in block RAM: a read port that reads the
+#: head a cycle ahead, into its register, sees writes of the cycles before
+RAM_LEAD = 2
+#: the widest memory word: the Amaranth simulator compiles a write of a
+#: word much wider (3 000 bits) into an expression too deep for Python, so
+#: wider entries are kept in several memories side by side (as block RAMs,
+#: 36 bits wide, would hold them anyway)
+MEMORY_BITS = 1024
 
 class TimedQueue(wiring.Component):
     """A FIFO of ``depth`` entries, each readable ``delay`` cycles after the
@@ -29,6 +40,13 @@ class TimedQueue(wiring.Component):
         free (a new entry may be written in the cycle an old one leaves)
     late : cycles after its write that an entry's payload is taken from
         ``late_payload``, ``< delay`` (0: from ``i.payload``, with the write)
+
+    Where the payload comes at least :data:`RAM_LEAD` cycles before it is
+    due (``late <= delay - 2``), the entries are kept in a memory that an
+    FPGA flow maps to block RAM, read a cycle ahead; otherwise in
+    registers, read through a multiplexer. A setup record of the default
+    configuration is 2 562 bits, so its four entries in registers would
+    be 10 248 flip-flops and a 2 562-bit multiplexer.
 
     Members
     -------
@@ -61,9 +79,6 @@ class TimedQueue(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         depth = self.depth
-        # entries need no reset: only the `count` of them are ever read
-        data = Array(Signal(self.layout, name=f"entry_{k}", reset_less=True)
-                     for k in range(depth))
         head = Signal(range(depth))
         tail = Signal(range(depth))
         count = Signal(range(depth + 1))
@@ -77,7 +92,6 @@ class TimedQueue(wiring.Component):
         write = Signal()
         m.d.comb += [
             self.o.valid.eq(due != 0),
-            self.o.payload.eq(data[head]),
             read.eq(self.o.valid & self.o.ready),
         ]
         if self.free_on_read:
@@ -102,13 +116,41 @@ class TimedQueue(wiring.Component):
 
         with m.If(write):
             m.d.sync += tail.eq(following(tail))
-        if self.late:
-            with m.If(wrote[self.late - 1]):
-                m.d.sync += data[slot[self.late - 1]].eq(self.late_payload)
-        else:
-            with m.If(write):
-                m.d.sync += data[tail].eq(self.i.payload)
         with m.If(read):
             m.d.sync += head.eq(following(head))
         m.d.sync += count.eq(count + write - read)
+
+        # where, when and what an entry's payload is written
+        if self.late:
+            at, when, payload = slot[self.late - 1], wrote[self.late - 1], self.late_payload
+        else:
+            at, when, payload = tail, write, self.i.payload
+        if self.late <= self.delay - RAM_LEAD:
+            # the head of the next cycle, read in this one: the entry is due
+            # then at the earliest, so its payload was written before this
+            # cycle, and the port need not see this cycle's write
+            next_head = Mux(read, following(head), head)
+            bits, words = Value.cast(payload), []
+            for k, lo in enumerate(range(0, len(bits), MEMORY_BITS)):
+                part = bits[lo : lo + MEMORY_BITS]
+                # entries need no initial value: only the `count` of them are
+                # read. A read of the slot written in the same cycle is never
+                # used (that entry is due two cycles later at the earliest), so
+                # the block RAM may give anything there (`no_rw_check`): no
+                # logic to give the old word, as the simulators do
+                entries = Memory(shape=len(part), depth=depth, init=[],
+                                 attrs={"ram_style": "block", "no_rw_check": 1})
+                m.submodules[f"entries_{k}"] = entries
+                port, ahead = entries.write_port(), entries.read_port()
+                m.d.comb += [port.addr.eq(at), port.en.eq(when), port.data.eq(part),
+                             ahead.addr.eq(next_head)]
+                words.append(ahead.data)
+            m.d.comb += self.o.payload.eq(Cat(*words))
+        else:
+            # entries need no reset: only the `count` of them are ever read
+            data = Array(Signal(self.layout, name=f"entry_{k}", reset_less=True)
+                         for k in range(depth))
+            with m.If(when):
+                m.d.sync += data[at].eq(payload)
+            m.d.comb += self.o.payload.eq(data[head])
         return m

@@ -270,3 +270,22 @@ def test_a_tool_failure_is_one_line_naming_its_pass_and_error(tmp_path, monkeypa
     assert "\n" not in message
     assert message.startswith("yosys failed in its TECHMAP pass: call stack exhausted (log ")
     assert (tmp_path / "cache" / "synth" / "failed-design.yosys.log").exists()
+
+
+def test_a_queue_whose_payload_comes_early_maps_to_block_ram_alone(tmp_path):
+    """The default row unit's span-start queue (16 entries of 604 bits, each
+    payload written two cycles before it is due) maps to the ``DP16KD`` that
+    its words need, 36 bits each, and next to no logic: yosys adds none for a
+    read of the slot written in the same cycle. In registers, the same
+    queue mapped to 16 143 LUT4 and 9 752 flip-flops."""
+    from amaranth.back import verilog
+    from amaranth.hdl import unsigned
+    from arcshade.hdl.timed_queue import TimedQueue
+
+    queue = TimedQueue(unsigned(604), 16, 15, False, late=13)
+    (tmp_path / "top.v").write_text(verilog.convert(queue, name="top", emit_src=False))
+    synth._yosys(tmp_path / "top.v", "top", tmp_path, abc9=True)
+    cells = synth._cells(json.loads((tmp_path / "top.stat.json").read_text()))
+    assert cells["bram"] == -(-604 // 36)
+    # the pointers, counts and the `wrote` and slot chains: 84 flip-flops
+    assert cells["lut4"] < 100 and cells["ff"] < 150

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import random
+import re
 
 import pytest
+from amaranth.back import verilog
 from amaranth.hdl import Fragment, unsigned
 from arcshade.hdl.pipeline import TriangleSetup
-from arcshade.hdl.timed_queue import TimedQueue
+from arcshade.hdl.timed_queue import MEMORY_BITS, RAM_LEAD, TimedQueue
 from arcshade.model.config import ConfigError, PipelineConfig
 
 from .hard_cases import CONFIGS
@@ -50,14 +52,28 @@ def pattern(seed, cycles, p_valid, p_ready):
     return [(rng.random() < p_valid, rng.random() < p_ready) for _ in range(cycles)]
 
 
-@pytest.mark.parametrize("depth, delay, free_on_read, late", [
-    (1, 1, True, 0), (1, 3, False, 0), (2, 1, False, 0), (3, 5, True, 0), (4, 2, True, 0),
-    (1, 3, True, 2), (3, 5, True, 4), (4, 6, False, 3), (2, 2, False, 1)])
-def test_timed_queue_matches_the_reference(depth, delay, free_on_read, late):
+#: a payload wider than one memory word: its bits 0, 1030 and 2090 are
+#: in three memories side by side
+SPREAD_OUT = (2100, (0, 1030, 2090))
+
+
+@pytest.mark.parametrize("depth, delay, free_on_read, late, width", [
+    (1, 1, True, 0, 8), (1, 3, False, 0, 8), (2, 1, False, 0, 8), (3, 5, True, 0, 8),
+    (4, 2, True, 0, 8), (1, 3, True, 2, 8), (3, 5, True, 4, 8), (4, 6, False, 3, 8),
+    (2, 2, False, 1, 8), (3, 5, True, 3, 8), (1, 2, False, 0, 8),
+    # the row unit's span-start queue and the setup's, as the default has them
+    (16, 15, False, 13, 8), (4, 40, True, 38, 8), (3, 6, True, 4, SPREAD_OUT[0])])
+def test_timed_queue_matches_the_reference(depth, delay, free_on_read, late, width):
     """``late``: each entry's payload comes ``late`` cycles after its write,
     on ``late_payload``; the queue offers the same entries in the same
-    cycles as one written with its payload."""
-    dut = TimedQueue(unsigned(8), depth, delay, free_on_read, late=late)
+    cycles as one written with its payload. Where it comes two cycles
+    before it is due, the entries are in memories, read a cycle ahead."""
+    dut = TimedQueue(unsigned(width), depth, delay, free_on_read, late=late)
+    assert bool(memories(dut)) == (late <= delay - RAM_LEAD)
+    spread = SPREAD_OUT[1] if width == SPREAD_OUT[0] else (0,)
+
+    def wide(v):
+        return sum(v << at for at in spread)
     ref = ReferenceQueue(depth, delay, free_on_read)
     steps = pattern(depth * 10 + delay + late, 300, 0.6, 0.5)
     mismatches = []
@@ -67,15 +83,15 @@ def test_timed_queue_matches_the_reference(depth, delay, free_on_read, late):
         written = []  # the payload of each cycle's write, or None
         for now, (valid, ready) in enumerate(steps):
             ctx.set(dut.i.valid, valid)
-            ctx.set(dut.i.payload, value if not late else 0)
+            ctx.set(dut.i.payload, wide(value) if not late else 0)
             if late:
                 back = written[now - late] if now >= late else None
-                ctx.set(dut.late_payload, 0 if back is None else back)
+                ctx.set(dut.late_payload, 0 if back is None else wide(back))
             ctx.set(dut.o.ready, ready)
             want_valid, read, _, i_ready, head = ref.outputs(now, ready)
             got = (ctx.get(dut.o.valid), ctx.get(dut.i.ready))
             if got != (want_valid, i_ready) or \
-                    (want_valid and ctx.get(dut.o.payload) != head):
+                    (want_valid and ctx.get(dut.o.payload) != wide(head)):
                 mismatches.append((now, got, (want_valid, i_ready)))
             write = valid and i_ready
             ref.step(now, read, write, value)
@@ -85,6 +101,23 @@ def test_timed_queue_matches_the_reference(depth, delay, free_on_read, late):
 
     run_clocked(dut, tb)
     assert mismatches == []
+
+
+def memories(queue) -> list[int]:
+    """The word widths of the memories that ``queue`` keeps its entries in,
+    from its Verilog (none: registers)."""
+    text = verilog.convert(queue, name="top")
+    words = [int(w) + 1 for w in re.findall(r"^\s*reg \[(\d+):0\] entries_\d+ \[", text, re.M)]
+    # each marked for block RAM, with no logic for a read-write collision
+    assert text.count('(* ram_style = "block" *)') == text.count("(* no_rw_check = 1 *)") \
+        == len(words)
+    return words
+
+
+def test_entries_in_block_ram_are_cut_into_words():
+    """A 2 100-bit entry is kept in words of at most ``MEMORY_BITS``."""
+    queue = TimedQueue(unsigned(SPREAD_OUT[0]), 4, 40, True, late=38)
+    assert memories(queue) == [MEMORY_BITS, MEMORY_BITS, 52]
 
 
 def test_a_payload_may_not_come_after_its_entry_is_due():
