@@ -3,9 +3,12 @@
 yosys maps ``a // b`` and ``a % b`` each to a divider of its own, and each
 stage of one subtracts at the full width of the widest operand. Here one
 array of subtract-and-select stages gives quotient and remainder together,
-each stage only as wide as the divisor plus one bit: a 36 / 21-bit division
-with its remainder maps to 1 637 LUT4 and 781 CCU2C, where yosys's ``//``
-and ``%`` take 5 521 and 3 179 (``docs/synthesis.md``).
+each stage only as wide as the divisor plus one bit, and its one
+subtraction gives the comparison too (the sign of the difference): a
+36 / 21-bit division with its remainder, registered in and out, maps to
+665 LUT4 and 306 CCU2C, where yosys's ``//`` and ``%`` take 5 521 and
+3 179, and a 49 / 24-bit one to 1 066 and 488, where a comparator beside
+each stage's subtractor took 2 185 and 440 (``docs/synthesis.md``).
 
 All functions build combinational logic and give exactly the integers of
 Python's (and numpy's) floor division and modulo.
