@@ -32,6 +32,8 @@ DEVICE_MULTIPLIERS = 156
 #: the device's logic cells (nextpnr's utilisation report: 83 640 TRELLIS_COMB): a
 #: LUT4 takes one, a CCU2C (two bits of a carry chain) two
 DEVICE_LOGIC_CELLS = 83640
+#: the device's block RAMs (nextpnr's utilisation report: 208 DP16KD)
+DEVICE_BLOCK_RAMS = 208
 #: yosys's LUT mappers: synth_ecp5's ABC9 (the default), or classic ABC
 MAPPERS = ("abc9", "abc")
 #: nextpnr's routers: router1 (its default), or router2
@@ -236,13 +238,20 @@ def logic_cells(cells: dict) -> int:
     return cells["lut4"] + 2 * cells["carry"]
 
 
+def over_device(cells: dict) -> bool:
+    """The mapped ``cells`` need more logic cells (:func:`logic_cells`) or
+    block RAMs than the device has."""
+    return logic_cells(cells) > DEVICE_LOGIC_CELLS or cells["bram"] > DEVICE_BLOCK_RAMS
+
+
 def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str = "abc9",
              router: str = "router1") -> None:
     """yosys and nextpnr on one Verilog file, in ``work``: leaves
     ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there.
-    When the mapped design needs more logic cells than the device has
-    (:func:`logic_cells`), nextpnr, which would search for a placement for
-    hours and fail, is not run: the flow record says ``over_capacity``."""
+    When the mapped design needs more logic cells or block RAMs than the
+    device has (:func:`over_device`), nextpnr, which would search for a
+    placement for hours and fail, is not run: the flow record says
+    ``over_capacity``."""
     seconds = {}
     t = time.perf_counter()
     say(f"yosys synth_ecp5 {top}" + (" (classic ABC)" if mapper == "abc" else ""))
@@ -258,7 +267,7 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
         _yosys(verilog, top, work, abc9=False, say=say)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
     cells = _cells(json.loads((work / f"{top}.stat.json").read_text()))
-    if logic_cells(cells) > DEVICE_LOGIC_CELLS:
+    if over_device(cells):
         (work / f"{top}.flow.json").write_text(json.dumps(
             {"seconds": seconds, "mapper": mapper, "over_capacity": True}))
         (work / f"{top}.json").unlink()
@@ -281,7 +290,7 @@ def read_flow(work: Path, top: str) -> FlowResult:
     cells = _cells(stat)
     flow = json.loads((work / f"{top}.flow.json").read_text())
     if flow.get("over_capacity"):
-        if logic_cells(cells) <= DEVICE_LOGIC_CELLS:  # FLOW_VERSION was not bumped
+        if not over_device(cells):  # FLOW_VERSION was not bumped
             raise SynthError(f"{work} holds a refusal the device's limits no longer give: "
                              "remove it")
         return FlowResult(cells, 0.0, {}, {}, flow["seconds"], flow["mapper"], True)
@@ -382,11 +391,21 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 def _over_capacity(block: str, design: FlowResult) -> str:
     c = design.cells
     need = logic_cells(c)
-    return (f"the {BLOCK_NAMES[block]} maps to {c['lut4']} LUT4 and {c['carry']} CCU2C, "
-            f"at least {need} logic cells where the {DEVICE['part']} has {DEVICE_LOGIC_CELLS} "
-            f"({100 * need / DEVICE_LOGIC_CELLS:.0f} %), so it cannot be placed; nextpnr was "
+    if need > DEVICE_LOGIC_CELLS:
+        what = (f"{c['lut4']} LUT4 and {c['carry']} CCU2C, at least {need} logic cells where "
+                f"the {DEVICE['part']} has {DEVICE_LOGIC_CELLS} "
+                f"({100 * need / DEVICE_LOGIC_CELLS:.0f} %)")
+    else:
+        what = (f"{c['bram']} DP16KD block RAMs where the {DEVICE['part']} has "
+                f"{DEVICE_BLOCK_RAMS}")
+    return (f"the {_maps(block)} to {what}, so it cannot be placed; nextpnr was "
             f"not run (yosys took {_duration(design.seconds['yosys'])} with "
             f"{design.mapper.upper()}; docs/synthesis.md#what-fits)")
+
+
+def _maps(block: str) -> str:
+    name = BLOCK_NAMES[block]
+    return f"{name} {'map' if name.endswith('units') else 'maps'}"
 
 
 def _duration(seconds: float) -> str:
@@ -419,7 +438,7 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
         parts = {b: multiplier_demand(cfg, width, height, b, say)
                  for b in ("setup", "rows", "pixels")}
         where = " (" + ", ".join(f"{BLOCK_NAMES[b]} {n}" for b, n in parts.items()) + ")"
-    return (f"the {BLOCK_NAMES[block]} maps to {demand} MULT18X18D before yosys's "
+    return (f"the {_maps(block)} to {demand} MULT18X18D before yosys's "
             f"resource sharing{where}; the {DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it "
             f"cannot be placed unless yosys's share pass merges {demand - DEVICE_MULTIPLIERS} "
             "of them "

@@ -289,3 +289,31 @@ def test_a_queue_whose_payload_comes_early_maps_to_block_ram_alone(tmp_path):
     assert cells["bram"] == -(-604 // 36)
     # the pointers, counts and the `wrote` and slot chains: 84 flip-flops
     assert cells["lut4"] < 100 and cells["ff"] < 150
+
+
+def test_a_mapped_design_over_the_device_block_ram_is_refused_without_nextpnr(
+        tmp_path, capsys, monkeypatch):
+    """The classic Phong baseline's pixel units hold their ``1/sqrt`` table in
+    a block RAM: with the device's block RAMs set to none, ``synth`` refuses
+    after yosys, in one line naming the count, without running nextpnr on
+    the design and without outputs."""
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(synth, "DEVICE_BLOCK_RAMS", 0)
+    real_run = synth._run
+
+    def run(cmd, cwd, log, what, say=None):
+        if what == "nextpnr-ecp5" and "design.json" in cmd:
+            raise AssertionError("nextpnr ran on the design")
+        return real_run(cmd, cwd, log, what, say)
+
+    monkeypatch.setattr(synth, "_run", run)
+    cfg = PipelineConfig().replace(method={"interpolation": "phong", "mode": "per-scanline"})
+    (tmp_path / "phong.toml").write_text(toml_of(cfg))
+    args = ["synth", "--config", str(tmp_path / "phong.toml"), "--block", "pixels",
+            "--mapper", "abc", "--out", str(tmp_path / "o"), "-q"]
+    assert main(args) == 2
+    _, m = one_line_refusal(
+        capsys, r"the pixel units map to (\d+) DP16KD block RAMs where the LFE5U-85F has 0, "
+                r"so it cannot be placed; nextpnr was not run \(yosys took \d+ (s|min) with ABC;")
+    assert int(m.group(1)) >= 1
+    assert not (tmp_path / "o").exists()
