@@ -16,7 +16,7 @@ Python's (and numpy's) floor division and modulo.
 
 from __future__ import annotations
 
-from amaranth.hdl import Cat, Const, Module, Mux, Value, unsigned
+from amaranth.hdl import Cat, Const, Module, Mux, Value, signed, unsigned
 
 from .fixed import node
 
@@ -43,7 +43,7 @@ def divmod_unsigned(m: Module, n, d) -> tuple[Value, Value]:
         w = len(t)
         low = d[:w] if w < dw else d
         # one subtraction gives the comparison too: its sign is the borrow
-        diff = node(m, t - low)
+        diff = node(m, t - low, signed(w + 1))  # its whole width: a node's cap would cut the sign
         # t < 2**w: where w < dw it can hold d only when d's high bits are zero
         ge = node(m, ~diff[-1] & (d[w:] == 0) if w < dw else ~diff[-1])
         rem = node(m, Mux(ge, diff, t)[: min(w, dw)], unsigned(min(w, dw)))

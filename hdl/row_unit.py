@@ -122,7 +122,8 @@ class RowUnit(wiring.Component):
         m.d.comb += [logic.bounds[e].eq(walk_now[e][0]) for e in range(3)]
         for e in range(3):
             m.d.comb += [logic.edge_n[e][i].eq(now_n[e][0][i]) for i in range(LANES)]
-        m.d.comb += queue.late_payload.eq(logic.record)
+        # with no stages the record comes in the row's own cycle, with its write
+        m.d.comb += (queue.late_payload if depth else queue.i.payload).eq(logic.record)
 
         # -- the row's flags: whether it shows a pixel, and which short edge
         # it uses. The issue handshake and the rings wait for them, so they

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from amaranth.hdl import Const, Module, Mux, Value, signed
+from amaranth.hdl import Const, Module, Mux, Value, signed, unsigned
 from arcshade.model.fixed import Rounding
 
 from .divider import divmod_unsigned
@@ -42,10 +42,12 @@ def isqrt(m: Module, v: Value) -> Value:
     for i in reversed(range(0, width, 2)):
         rem = ((rem << 2) | v[i : i + 2])[: half + 2]
         trial = ((root << 2) | 1)[: half + 2]
-        diff = node(m, rem - trial)  # its sign is the comparison too
+        # its sign is the comparison too; the words keep their whole widths,
+        # which a node's cap at WORD_BITS would cut in a root of over 124 bits
+        diff = node(m, rem - trial, signed(half + 3))
         ge = node(m, ~diff[-1])
-        rem = node(m, Mux(ge, diff, rem)[: half + 2])
-        root = node(m, ((root << 1) | ge)[:half])
+        rem = node(m, Mux(ge, diff, rem)[: half + 2], unsigned(half + 2))
+        root = node(m, ((root << 1) | ge)[:half], unsigned(half))
     return root
 
 

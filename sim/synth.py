@@ -53,7 +53,7 @@ CELLS = {"lut4": ("LUT4",), "carry": ("CCU2C",), "ff": ("TRELLIS_FF",),
          "lutram": ("TRELLIS_DPR16X4",)}
 #: bump when the flow changes, to invalidate cached results (and when the
 #: device's limits or :func:`logic_cells` change: cached refusals rest on them)
-FLOW_VERSION = 3
+FLOW_VERSION = 4
 
 
 class SynthError(RuntimeError):
@@ -62,8 +62,8 @@ class SynthError(RuntimeError):
 
 class DoesNotFit(InputError):
     """The design needs more of a resource than the device has: refused
-    before the flow (multipliers) or before nextpnr (logic), which would
-    run for hours and then fail to place."""
+    before the flow (multipliers) or before nextpnr (logic or block RAM),
+    which would run for hours and then fail to place."""
 
 
 def _tool(name: str) -> list[str]:
@@ -112,8 +112,9 @@ class FlowResult:
     utilisation: dict
     seconds: dict
     mapper: str  # "abc9", or "abc" where asked for or where ABC9 failed
-    #: the mapped design needs more logic cells than the device has: nextpnr
-    #: was not run, and fmax, path and utilisation are empty
+    #: the mapped design needs more logic cells or block RAMs than the device
+    #: has (:func:`over_device`): nextpnr was not run, and fmax, path and
+    #: utilisation are empty
     over_capacity: bool = False
 
 
@@ -319,10 +320,11 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
     With ``fit_check``, first :func:`multiplier_demand`: a block whose count
     exceeds the device's MULT18X18D raises :class:`DoesNotFit` before the flow.
-    A block whose mapped logic exceeds the device's (:func:`logic_cells`)
-    raises it after yosys, without nextpnr, ``fit_check`` or not: that count
-    is a lower bound. ``mapper`` is yosys's LUT mapper (:data:`MAPPERS`),
-    ``router`` nextpnr's router (:data:`ROUTERS`)."""
+    A block whose mapped logic or block RAMs exceed the device's
+    (:func:`over_device`) raises it after yosys, without nextpnr,
+    ``fit_check`` or not: the logic count is a lower bound. ``mapper`` is
+    yosys's LUT mapper (:data:`MAPPERS`), ``router`` nextpnr's router
+    (:data:`ROUTERS`)."""
     if speed not in SPEEDS:
         raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
     if block not in BLOCKS:

@@ -63,6 +63,18 @@ def test_wide_unsigned_division_is_exact(pairs):
     assert run(unsigned(49), 24, cases, floor=False) == [divmod(n, d) for n, d in pairs]
 
 
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, (1 << 80) - 1), st.integers(1, (1 << 70) - 1)),
+                min_size=10, max_size=10))
+def test_division_wider_than_a_node_is_exact(pairs):
+    """80-bit dividends over 70-bit divisors: each step's difference, whose
+    sign is its comparison, keeps its whole width, which a node's cap at
+    ``WORD_BITS`` would cut."""
+    pairs += [(n // d * d + e, d) for n, d in pairs[:3] for e in (-1, 0) if n // d * d + e >= 0]
+    cases = [{"n": n, "d": d} for n, d in pairs]
+    assert run(unsigned(80), 70, cases, floor=False) == [divmod(n, d) for n, d in pairs]
+
+
 @pytest.mark.parametrize("block", ["setup", "rows", "pixels"])
 def test_no_block_leaves_a_division_to_yosys(block):
     """yosys maps ``//`` and ``%`` each to a divider as wide as the widest

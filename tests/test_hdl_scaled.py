@@ -3,6 +3,9 @@ as integers."""
 
 from __future__ import annotations
 
+import math
+import random
+
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
@@ -132,6 +135,19 @@ def test_to_fixed_and_scale_fixed_match_model():
                              for i in range(300)]))
     np.testing.assert_array_equal(got[:, 0], a.to_fixed(30))
     np.testing.assert_array_equal(got[:, 1], a.scale_fixed(v))
+
+
+@pytest.mark.parametrize("bits", [126, 130])
+def test_isqrt_wider_than_a_node_is_exact(bits):
+    """Roots of words wider than a node's cap at ``WORD_BITS``: each step's
+    difference, whose sign is its comparison, keeps its whole width."""
+    rng = random.Random(bits)
+    vals = [rng.getrandbits(bits) for _ in range(30)] + [(1 << bits) - 1, 0, 1]
+    vals += [r * r + e for r in (rng.getrandbits(bits // 2) for _ in range(4)) for e in (-1, 0)]
+    sv = Signal(unsigned(bits))
+    got = evaluate(lambda m: comb(m, isqrt(m, sv), unsigned(bits // 2)), {"v": sv},
+                   [{"v": x} for x in vals])
+    assert got == [math.isqrt(x) for x in vals]
 
 
 def test_isqrt_matches_model():

@@ -46,6 +46,19 @@ def test_pipeline_bit_and_cycle_exact(name, tmp_path):
         assert frame.steps.max() >= 1024
 
 
+@pytest.mark.parametrize("timing", [
+    {"row_latency": 2, "setup_cycles": 2},  # no stages: the queues' entries in registers
+    {"row_latency": 3, "setup_cycles": 3},  # no stages, the queues' entries in block RAM
+    {"row_latency": 4, "setup_cycles": 6, "setup_interval": 3}])  # one edge datapath
+def test_the_least_latencies_are_bit_and_cycle_exact(timing, tmp_path):
+    """At the least latencies the configuration allows, the setup's and the
+    row unit's logic has no stages, or one, and their queues keep the
+    entries in registers where the payload comes a cycle before it is due,
+    in block RAM where it comes two (``TimedQueue``)."""
+    cfg = CONFIGS["narrow"][0].replace(timing=timing)
+    check(cfg, stream(64, 28, False, seed=2, count=4), tmp_path)
+
+
 #: the span unit with its control registered, its loop in seven stages and
 #: a skid register at its output (docs/rtl.md)
 LOOKAHEAD_8 = PipelineConfig().replace(method={"lookahead": 8})
