@@ -223,14 +223,9 @@ def test_stages_a_row_interval_apart_share_their_multipliers():
     assert 0 < 5 * shared <= 4 * alone
 
 
-def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_path, capsys,
-                                                                           monkeypatch):
-    """With the device's logic cells set below what the narrow span unit maps
-    to, ``synth`` refuses after yosys (classic ABC here: ``--mapper abc``) in
-    one line, naming the counts, without running nextpnr on the design and
-    without outputs; a second run gives the refusal from the cache."""
-    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(synth, "DEVICE_LOGIC_CELLS", 500)
+def forbid_nextpnr_on_the_design(monkeypatch) -> None:
+    """Tools run as they do, but nextpnr on the design (not the multiplier
+    probe) fails the test."""
     real_run = synth._run
 
     def run(cmd, cwd, log, what, say=None):
@@ -239,6 +234,17 @@ def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_pa
         return real_run(cmd, cwd, log, what, say)
 
     monkeypatch.setattr(synth, "_run", run)
+
+
+def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_path, capsys,
+                                                                           monkeypatch):
+    """With the device's logic cells set below what the narrow span unit maps
+    to, ``synth`` refuses after yosys (classic ABC here: ``--mapper abc``) in
+    one line, naming the counts, without running nextpnr on the design and
+    without outputs; a second run gives the refusal from the cache."""
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(synth, "DEVICE_LOGIC_CELLS", 500)
+    forbid_nextpnr_on_the_design(monkeypatch)
     (tmp_path / "narrow.toml").write_text(toml_of(CONFIGS["narrow"][0]))
     args = ["synth", "--config", str(tmp_path / "narrow.toml"), "--block", "spans",
             "--mapper", "abc", "--out", str(tmp_path / "o"), "-q"]
@@ -299,14 +305,7 @@ def test_a_mapped_design_over_the_device_block_ram_is_refused_without_nextpnr(
     the design and without outputs."""
     monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(synth, "DEVICE_BLOCK_RAMS", 0)
-    real_run = synth._run
-
-    def run(cmd, cwd, log, what, say=None):
-        if what == "nextpnr-ecp5" and "design.json" in cmd:
-            raise AssertionError("nextpnr ran on the design")
-        return real_run(cmd, cwd, log, what, say)
-
-    monkeypatch.setattr(synth, "_run", run)
+    forbid_nextpnr_on_the_design(monkeypatch)
     cfg = PipelineConfig().replace(method={"interpolation": "phong", "mode": "per-scanline"})
     (tmp_path / "phong.toml").write_text(toml_of(cfg))
     args = ["synth", "--config", str(tmp_path / "phong.toml"), "--block", "pixels",
