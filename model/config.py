@@ -181,7 +181,11 @@ class Timing:
     """
 
     setup_cycles: int = 40
-    setup_interval: int = 8
+    #: 12 rather than 8: the setup's stages four cycles apart share their
+    #: multipliers, so the default pipeline needs 147 MULT18X18D of the
+    #: LFE5U-85F's 156 (182 at 8), for 0.9 % more cycles on the default scene
+    #: (docs/synthesis.md)
+    setup_interval: int = 12
     setup_queue: int = 4
     row_interval: int = 2
     row_latency: int = 16

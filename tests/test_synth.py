@@ -104,12 +104,13 @@ def test_bad_synth_arguments_are_refused(args, message, tmp_path, capsys):
 
 def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, capsys,
                                                                        monkeypatch):
-    """The default pipeline's setup and row unit need more multipliers than
-    the LFE5U-85F has: refused in one line, naming each block's share,
-    before yosys maps anything, and without outputs."""
+    """The wide pipeline's setup and row unit need more multipliers than the
+    LFE5U-85F has: refused in one line, naming each block's share, before
+    yosys maps anything, and without outputs."""
     monkeypatch.setattr(synth, "run_flow", _no_flow)
-    assert main(["synth", "--width", "64", "--height", "32", "--out", str(tmp_path / "o"),
-                 "-q"]) == 2
+    (tmp_path / "wide.toml").write_text(toml_of(CONFIGS["wide"][0]))
+    assert main(["synth", "--config", str(tmp_path / "wide.toml"), "--width", "64",
+                 "--height", "32", "--out", str(tmp_path / "o"), "-q"]) == 2
     _, m = one_line_refusal(
         capsys, r"the pipeline maps to (\d+) MULT18X18D before yosys's resource sharing "
                 r"\(triangle setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F "
@@ -118,8 +119,18 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
     # observed, not guaranteed (flattened, a block can lose logic to its
     # neighbour's constants): the queues between the blocks multiply nothing
     assert total == sum(parts) == synth.DEVICE_MULTIPLIERS + over
-    assert parts[2] == 6  # the span unit's three lanes, two MULT18X18D each
+    assert parts[2] == 12  # the span unit's three lanes in the wide formats (6 by default)
     assert not (tmp_path / "o").exists()
+
+
+def test_the_default_pipeline_s_multipliers_fit_the_device():
+    """The default's ``setup_interval`` of 12 lets the setup's stages four
+    cycles apart share their multipliers: the whole pipeline maps to no
+    more MULT18X18D than the LFE5U-85F has, so ``arcshade synth`` with no
+    arguments goes on to the flow (at ``setup_interval`` 8: 182)."""
+    default = PipelineConfig()
+    assert default.timing.setup_interval == 12
+    assert synth.multiplier_demand(default, 64, 32) <= synth.DEVICE_MULTIPLIERS
 
 
 #: product shapes (width, signed) x (width, signed) around the pieces' edges
