@@ -99,8 +99,9 @@ def main() -> int:
         print(f"{name:<14}{wall:9.3f}{rate:13.4g}{px / wall:13.4g}{rate / ref_rate:10.4g}"
               f"{str(exact):>7}{b}")
     print("(golden model: frame setup, model and cycle model; RTL rows: stimulus, simulation, "
-          "read-back and comparison; pysim includes its elaboration, about 15 s; verilator on "
-          "300 cycles is mostly process start-up: see the full frame below)")
+          "read-back and comparison; pysim includes its elaboration, icarus its cocotb "
+          "start-up; verilator on 300 cycles is mostly process start-up: see the full frame "
+          "below)")
 
     if args.frame_size and "verilator" not in skip:
         n = args.frame_size
