@@ -9,7 +9,7 @@ has none), the shaded image's error against float64 shading of the ideal
 normals (8-bit LSBs) and cycles per frame. With ``--synth``, for the first
 scene: the ECP5 flow on the span unit with the units after it (``--block
 pixels``), and yosys's word-level cell count of every block and the whole
-pipeline (which does not fit the device: docs/synthesis.md#what-fits); cached, so a
+pipeline (not placed and routed: docs/synthesis.md#what-fits); cached, so a
 second run prints at once. Ratios are to the method per triangle, from this
 one run.
 """

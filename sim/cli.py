@@ -114,8 +114,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--cells", action="store_true",
                     help="also count each point's whole pipeline at word level and its "
                          "MULT18X18D (two yosys passes of a minute or two per point, cached): "
-                         "the price of the setup and the row unit, which the ECP5 flow cannot "
-                         "place whole")
+                         "the price of the setup and the row unit, which the ECP5 flow places "
+                         "whole only in hours, and only where they fit")
     sw.add_argument("--jobs", type=int, default=1, help="points in parallel processes")
     sw.add_argument("--dask", metavar="ADDRESS", help="run the points on this Dask "
                     "distributed scheduler instead (tcp://host:8786)")

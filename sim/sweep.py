@@ -103,8 +103,8 @@ class Point:
     synth : ``"spans"`` to synthesise the span unit, ``"pixels"`` the span
         unit and the units after it, or ``None``
     cells : also count the whole pipeline's word-level cells (yosys
-        ``stat``: setup and row unit included, which do not fit the ECP5
-        device)
+        ``stat``: setup and row unit included, which nextpnr takes hours to
+        place, where it can place them)
     """
 
     scene: str

@@ -448,7 +448,7 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
 
 
 #: the word-level pass of :func:`word_cells`: no technology mapping, so it
-#: finishes on the whole pipeline (about a minute), which does not fit the device
+#: finishes on the whole pipeline (about a minute), where the flow takes hours
 WORD_LEVEL = "proc; flatten; opt -fast; wreduce; opt_clean"
 
 
