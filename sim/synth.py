@@ -448,8 +448,13 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
 
 
 #: the word-level pass of :func:`word_cells`: no technology mapping, so it
-#: finishes on the whole pipeline (about a minute), where the flow takes hours
-WORD_LEVEL = "proc; flatten; opt -fast; wreduce; opt_clean"
+#: finishes on the whole pipeline (about a minute), where the flow takes hours.
+#: ``opt_clean`` before ``opt``: ``opt_dff`` turns a register of a constant
+#: (a pipeline stage of a product that a configuration ties to zero) into
+#: that constant, and leaves the wires that alias it with init values that
+#: conflict, which the next ``opt_clean`` refuses ("Conflicting init
+#: values", yosys issue 6195), unless the aliases were merged first
+WORD_LEVEL = "proc; flatten; opt_clean; opt -fast; wreduce; opt_clean"
 
 
 def _block_stat(cfg: PipelineConfig, width: int, height: int, block: str, script: str,

@@ -133,6 +133,18 @@ def test_the_default_pipeline_s_multipliers_fit_the_device():
     assert synth.multiplier_demand(default, 64, 32) <= synth.DEVICE_MULTIPLIERS
 
 
+def test_word_level_count_of_a_block_with_registers_of_constants():
+    """``word_cells`` on the Phong baseline's row unit, whose pipeline stages
+    hold products that its lanes tie to zero: registers of constants, which
+    yosys's ``opt_dff`` used to leave with conflicting init values on their
+    aliases ("Conflicting init values for signal"). It counts them, and the
+    row unit's multipliers."""
+    phong = PipelineConfig().replace(method={"interpolation": "phong", "mode": "per-scanline"})
+    rows = synth.word_cells(phong, 64, 32, "rows")
+    assert rows["cells"] > 100 and rows["mul"] > 0
+    assert rows["cells"] == sum(rows["by_type"].values())
+
+
 #: product shapes (width, signed) x (width, signed) around the pieces' edges
 PRODUCT_SHAPES = [((18, 1), (18, 1)), ((19, 1), (18, 1)), ((20, 1), (20, 1)),
                   ((18, 0), (18, 1)), ((19, 0), (18, 1)), ((18, 0), (18, 0)), ((19, 0), (19, 0)),
