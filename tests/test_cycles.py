@@ -1,5 +1,5 @@
 """The cycle model on hand-counted streams (default timing: setup latency
-40, a new triangle every 8 cycles, 4 in setup; a row every 2 cycles, start
+40, a new triangle every 12 cycles, 4 in setup; a row every 2 cycles, start
 values 16 cycles after issue, 16 queued; pixels out 4 cycles after their
 step)."""
 
@@ -45,21 +45,43 @@ def test_one_triangle():
 
 
 def test_two_triangles_overlap_setup_with_rows():
-    # the second triangle enters setup at 8 and is ready at 48; its rows
-    # start at 64 (row ready 48 + 16) right behind the first triangle's
-    # last step (63): the span unit never idles after cycle 56
+    # the second triangle enters setup at 12 and is ready at 52; its row 0
+    # is issued then and starts at 68 (52 + 16), four cycles after the first
+    # triangle's last step (63); its row 1 (issued 54, ready 70) steps at
+    # 74..75, and leaves at 79: total 80, the span unit idle for 56 cycles
+    # before the first span, 4 between the triangles and 4 at the end
     c = cycle_model(frame([WEDGE, WEDGE]), Timing())
+    assert c.total == 80
+    assert c.total - c.span_busy == 56 + 4 + 4
+
+
+def test_two_triangles_back_to_back_at_setup_interval_8():
+    # at 8 the second triangle is ready at 48 and its rows start at 64 (row
+    # ready 48 + 16) right behind the first triangle's last step (63): the
+    # span unit never idles after cycle 56
+    c = cycle_model(frame([WEDGE, WEDGE]), Timing(setup_interval=8))
     assert c.total == 68 + 8
     assert c.total - c.span_busy == 56 + 4
 
 
 def test_setup_bound_stream_of_single_pixels():
-    # n one-pixel triangles: setup accepts one per 8 cycles, but the fifth
-    # must wait until the row unit takes the first (at 40), so triangle i
-    # (i >= 4) is set up by 8 i + 48; its pixel steps 16 cycles later and
-    # leaves 4 after that: total 8 n + 61.
+    # n one-pixel triangles: setup accepts one per 12 cycles, so triangle i
+    # is set up by 12 i + 40 (when the fifth enters, at 48, the first has
+    # left, at 40); its pixel steps 16 cycles later and leaves
+    # 4 after that: total 12 (n - 1) + 61.
     n = 6
     c = cycle_model(frame([dot(2 * i) for i in range(n)]), Timing())
+    assert c.pixels == n
+    assert c.total == 12 * (n - 1) + 61
+
+
+def test_setup_queue_bound_stream_of_single_pixels():
+    # at a triangle every 8 cycles the fifth must wait until the row unit
+    # takes the first (at 40), so triangle i (i >= 4) is set up by
+    # 8 i + 48; its pixel steps 16 cycles later and leaves 4 after that:
+    # total 8 n + 61.
+    n = 6
+    c = cycle_model(frame([dot(2 * i) for i in range(n)]), Timing(setup_interval=8))
     assert c.pixels == n
     assert c.total == 8 * n + 61
 
