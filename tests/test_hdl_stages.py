@@ -403,7 +403,7 @@ def test_the_replay_rounds_as_the_cut_does(interval):
 
 def test_the_setups_budget_search_replays_its_cuts(monkeypatch):
     """The default setup (one edge datapath, stages that share multipliers
-    in pairs, products spread): the replayed depth is the cut's at the
+    in fours at its edge spacing of 4, products spread): the replayed depth is the cut's at the
     budget ``pipelined`` found, with the spread it took and without, and a
     tenth below it, where the cut needs more stages than the setup has."""
     import arcshade.hdl.pipeline as pipeline
@@ -421,7 +421,7 @@ def test_the_setups_budget_search_replays_its_cuts(monkeypatch):
     monkeypatch.setattr(pipeline, "pipelined", keep)
     Fragment.get(pipeline.TriangleSetup(PipelineConfig(), 64, 32), None)
     ((build, stages, interval, valid, cut),) = calls
-    assert interval == 2 and cut.tiles_per_stage < math.inf  # spread
+    assert interval == 4 and cut.tiles_per_stage < math.inf  # spread
     (_, _, replayed, real), (_, _, replayed_at, real_at) = probe_and_cut_depths(
         build, [cut.budget / 1.1, cut.budget], interval, valid)
     assert replayed == real > stages >= replayed_at == real_at
