@@ -33,9 +33,9 @@ class TriangleSetup(wiring.Component):
     ``timing.setup_queue`` triangles in flight or waiting.
 
     An accepted triangle is held in a register. When the timing leaves room
-    (``setup_interval >= 3`` and ``setup_cycles >= 4``: the default's 8 and
+    (``setup_interval >= 3`` and ``setup_cycles >= 4``: the default's 12 and
     40 do), one edge datapath forms the three edges after acceptance, one
-    every :attr:`edge_spacing` cycles (2 by default); the edge arithmetic is
+    every :attr:`edge_spacing` cycles (4 by default); the edge arithmetic is
     most of the setup's multipliers, so this divides them by nearly three.
     Otherwise three copies form the record in the cycle after acceptance.
     The logic is a pipeline (:func:`~arcshade.hdl.stages.pipelined`) whose
