@@ -62,8 +62,8 @@ class SynthError(RuntimeError):
 
 class DoesNotFit(InputError):
     """The design needs more of a resource than the device has: refused
-    before the flow (multipliers) or before nextpnr (logic or block RAM),
-    which would run for hours and then fail to place."""
+    before the flow (multipliers) or before nextpnr (logic, multipliers or
+    block RAM), which would run for hours and then fail to place."""
 
 
 def _tool(name: str) -> list[str]:
@@ -112,9 +112,9 @@ class FlowResult:
     utilisation: dict
     seconds: dict
     mapper: str  # "abc9", or "abc" where asked for or where ABC9 failed
-    #: the mapped design needs more logic cells or block RAMs than the device
-    #: has (:func:`over_device`): nextpnr was not run, and fmax, path and
-    #: utilisation are empty
+    #: the mapped design needs more logic cells, multipliers or block RAMs
+    #: than the device has (:func:`over_device`): nextpnr was not run, and
+    #: fmax, path and utilisation are empty
     over_capacity: bool = False
 
 
@@ -240,17 +240,37 @@ def logic_cells(cells: dict) -> int:
 
 
 def over_device(cells: dict) -> bool:
-    """The mapped ``cells`` need more logic cells (:func:`logic_cells`) or
-    block RAMs than the device has."""
-    return logic_cells(cells) > DEVICE_LOGIC_CELLS or cells["bram"] > DEVICE_BLOCK_RAMS
+    """The mapped ``cells`` need more logic cells (:func:`logic_cells`),
+    18 x 18 multipliers or block RAMs than the device has."""
+    return bool(_over(cells))
+
+
+def _over(cells: dict) -> list[str]:
+    # what the mapped cells need beyond the device, each as a phrase
+    part = DEVICE["part"]
+    need = logic_cells(cells)
+    over = []
+    if need > DEVICE_LOGIC_CELLS:
+        over.append(f"{cells['lut4']} LUT4 and {cells['carry']} CCU2C, at least {need} logic "
+                    f"cells where the {part} has {DEVICE_LOGIC_CELLS} "
+                    f"({100 * need / DEVICE_LOGIC_CELLS:.0f} %)")
+    # (--no-fit-check skips the count before the flow; yosys's share pass
+    # may merge some, and what is left over cannot be placed)
+    if cells["mult18x18d"] > DEVICE_MULTIPLIERS:
+        over.append(f"{cells['mult18x18d']} MULT18X18D where the {part} has "
+                    f"{DEVICE_MULTIPLIERS}")
+    if cells["bram"] > DEVICE_BLOCK_RAMS:
+        over.append(f"{cells['bram']} DP16KD block RAMs where the {part} has "
+                    f"{DEVICE_BLOCK_RAMS}")
+    return over
 
 
 def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str = "abc9",
              router: str = "router1") -> None:
     """yosys and nextpnr on one Verilog file, in ``work``: leaves
     ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there.
-    When the mapped design needs more logic cells or block RAMs than the
-    device has (:func:`over_device`), nextpnr, which would search for a
+    When the mapped design needs more logic cells, multipliers or block
+    RAMs than the device has (:func:`over_device`), nextpnr, which would search for a
     placement for hours and fail, is not run: the flow record says
     ``over_capacity``."""
     seconds = {}
@@ -320,8 +340,8 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
     With ``fit_check``, first :func:`multiplier_demand`: a block whose count
     exceeds the device's MULT18X18D raises :class:`DoesNotFit` before the flow.
-    A block whose mapped logic or block RAMs exceed the device's
-    (:func:`over_device`) raises it after yosys, without nextpnr,
+    A block whose mapped logic, multipliers or block RAMs exceed the
+    device's (:func:`over_device`) raises it after yosys, without nextpnr,
     ``fit_check`` or not: the logic count is a lower bound. ``mapper`` is
     yosys's LUT mapper (:data:`MAPPERS`), ``router`` nextpnr's router
     (:data:`ROUTERS`)."""
@@ -391,15 +411,8 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
 
 def _over_capacity(block: str, design: FlowResult) -> str:
-    c = design.cells
-    need = logic_cells(c)
-    if need > DEVICE_LOGIC_CELLS:
-        what = (f"{c['lut4']} LUT4 and {c['carry']} CCU2C, at least {need} logic cells where "
-                f"the {DEVICE['part']} has {DEVICE_LOGIC_CELLS} "
-                f"({100 * need / DEVICE_LOGIC_CELLS:.0f} %)")
-    else:
-        what = (f"{c['bram']} DP16KD block RAMs where the {DEVICE['part']} has "
-                f"{DEVICE_BLOCK_RAMS}")
+    over = _over(design.cells)
+    what = ", ".join(over[:-1]) + ", and " + over[-1] if len(over) > 1 else over[0]
     return (f"the {_maps(block)} to {what}, so it cannot be placed; nextpnr was "
             f"not run (yosys took {_duration(design.seconds['yosys'])} with "
             f"{design.mapper.upper()}; docs/synthesis.md#what-fits)")

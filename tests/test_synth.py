@@ -285,6 +285,28 @@ def test_a_mapped_design_over_the_device_logic_is_refused_without_nextpnr(tmp_pa
     assert capsys.readouterr().err.strip() == err
 
 
+def test_every_resource_over_the_device_is_named():
+    """With ``--no-fit-check`` the multipliers are counted only after yosys:
+    a mapped design with more MULT18X18D than the device is refused before
+    nextpnr like one over its logic, and the refusal names every resource
+    that is over. The cells are yosys's for the wide pipeline
+    (docs/synthesis.md#what-fits)."""
+    wide = {"lut4": 91346, "carry": 15947, "ff": 68727, "mult18x18d": 313, "alu54b": 0,
+            "bram": 37, "lutram": 0}
+    refusal = synth._over_capacity("pipeline", synth.FlowResult(
+        wide, 0.0, {}, {}, {"yosys": 786.6}, "abc", True))
+    assert refusal.startswith(
+        "the pipeline maps to 91346 LUT4 and 15947 CCU2C, at least 123240 logic cells where "
+        "the LFE5U-85F has 83640 (147 %), and 313 MULT18X18D where the LFE5U-85F has 156, so "
+        "it cannot be placed; nextpnr was not run (yosys took 13 min with ABC;")
+    fits_but_multipliers = {**wide, "lut4": 40000, "carry": 10000}
+    assert synth.over_device(fits_but_multipliers)
+    assert synth._over_capacity("pipeline", synth.FlowResult(
+        fits_but_multipliers, 0.0, {}, {}, {"yosys": 60}, "abc", True)).startswith(
+        "the pipeline maps to 313 MULT18X18D where the LFE5U-85F has 156, so it cannot be placed")
+    assert not synth.over_device({**fits_but_multipliers, "mult18x18d": 156})
+
+
 def test_a_tool_failure_is_one_line_naming_its_pass_and_error(tmp_path, monkeypatch):
     """A tool that stops with an error: the message names the last pass it
     entered and the error, and keeps the log."""
