@@ -122,9 +122,45 @@ class FlowResult:
 HEARTBEAT_S = 60
 
 
+#: what a tool's log says it is doing, by its latest line that says it:
+#: ``(pattern, phrase)``, the phrase formatted with the pattern's groups
+_PHASES = (
+    (re.compile(r"^\d+(?:\.\d+)*\. Executing (\S+) pass"), "in its {} pass"),  # yosys
+    # nextpnr: router2's iterations, router1's progress lines, the placers
+    (re.compile(r"iter=(\d+) wires=\d+ overused=(\d+)"),
+     "routing, iteration {}, {} wires overused"),
+    (re.compile(r"^Info:\s+\d+ \|\s+\d+\s+\d+ \|\s+\d+\s+\d+ \|\s+(\d+)\|"),
+     "routing, {} arcs left"),
+    (re.compile(r"^Info: Routing (\d+) arcs"), "routing {} arcs"),
+    (re.compile(r"^Info: (?:Routing globals|Routing\.\.|Running router2)"), "routing"),
+    (re.compile(r"^Info:\s+at iteration #(\d+): temp ="),
+     "refining the placement (annealing, iteration {})"),
+    (re.compile(r"^Info:\s+at iteration #(\d+), type"), "placing (analytical, iteration {})"),
+    (re.compile(r"^Info:\s+at initial placer iter"), "placing"),
+    (re.compile(r"^Info: Packing"), "packing"),
+)
+
+
+def tool_phase(lines) -> str | None:
+    """What a tool is doing, from the lines of its log so far (the last
+    that :data:`_PHASES` reads), or None."""
+    for line in reversed(lines):
+        for pattern, phrase in _PHASES:
+            if m := pattern.search(line):
+                return phrase.format(*m.groups())
+    return None
+
+
+def _log_tail(log: Path, size: int = 1 << 16) -> list[str]:
+    with open(log, "rb") as f:
+        f.seek(max(0, f.seek(0, 2) - size))
+        return f.read().decode(errors="replace").splitlines()
+
+
 def _run(cmd, cwd: Path, log: Path, what: str, say=None):
     """Run a tool into ``log``; say every :data:`HEARTBEAT_S` seconds that it
-    is still running (a whole pipeline keeps yosys busy for a long time)."""
+    is still running, and what its log says it is doing (a whole pipeline
+    keeps yosys busy for minutes and nextpnr for hours)."""
     t0 = time.perf_counter()
     with open(log, "w") as f:
         proc = subprocess.Popen(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
@@ -134,7 +170,9 @@ def _run(cmd, cwd: Path, log: Path, what: str, say=None):
                 break
             except subprocess.TimeoutExpired:
                 if say is not None:
-                    say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)")
+                    phase = tool_phase(_log_tail(log))
+                    say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)"
+                        + (f": {phase}" if phase else ""))
     if proc.returncode != 0:
         lines = log.read_text(errors="replace").splitlines()
         kept = cache_root() / "synth" / f"failed-{log.name}"
@@ -298,7 +336,7 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
     _run(_tool("nextpnr-ecp5") + [
         DEVICE["nextpnr"], "--package", DEVICE["package"], "--speed", str(speed),
         "--json", f"{top}.json", "--freq", str(TARGET_MHZ), "--timing-allow-fail",
-        "--seed", "1", "--router", router, "--report", f"{top}.report.json", "-q",
+        "--seed", "1", "--router", router, "--report", f"{top}.report.json",
     ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5", say)
     seconds["nextpnr"] = round(time.perf_counter() - t, 1)
     (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))

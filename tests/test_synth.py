@@ -307,6 +307,50 @@ def test_every_resource_over_the_device_is_named():
     assert not synth.over_device({**fits_but_multipliers, "mult18x18d": 156})
 
 
+#: lines of the tools' logs, as they print them (yosys; nextpnr-ecp5 with
+#: router1 and router2), in the order they come, and the phase each gives
+LOG_PHASES = [
+    ("4. Executing ABC pass (technology mapping using ABC).", "in its ABC pass"),
+    ("4.2. Extracting gate netlist of module `\\design' to `<abc-temp-dir>/input.blif'..",
+     "in its ABC pass"),
+    ("Info: Packing IOs..", "packing"),
+    ("Info:     at initial placer iter 0, wirelen = 6275", "placing"),
+    ("Info:     at iteration #1, type ALL: wirelen solved = 6275, spread = 6283, legal = 7181; "
+     "time = 0.06s", "placing (analytical, iteration 1)"),
+    ("Info: HeAP Placer Time: 0.42s", "placing (analytical, iteration 1)"),
+    ("Info:   at iteration #5: temp = 0.000000, timing cost = 36, wirelen = 5163",
+     "refining the placement (annealing, iteration 5)"),
+    ("Info: Routing globals...", "routing"),
+    ("Info: Routing 189 arcs.", "routing 189 arcs"),
+    ("Info:    IterCnt |  w/ripup   wo/ripup |  w/r  wo/r |      arcs| batch(sec) total(sec)|",
+     "routing 189 arcs"),
+    ("Info:       1000 |       92        908 |   92   908 |     12345|       1.74       1.74|",
+     "routing, 12345 arcs left"),
+    ("Info: Running router2...", "routing"),
+    ("Info:     iter=3 wires=2107 overused=18 overuse=19 archfail=NA",
+     "routing, iteration 3, 18 wires overused"),
+]
+
+
+def test_the_heartbeat_says_what_the_tool_is_doing():
+    """While yosys or nextpnr runs, the "still running" line adds what its log
+    says it is doing: the latest line that tells, whatever follows it."""
+    assert synth.tool_phase([]) is None
+    assert synth.tool_phase(["", "Info: Logic utilisation before packing:"]) is None
+    for n in range(1, len(LOG_PHASES) + 1):
+        lines = [line for line, _ in LOG_PHASES[:n]]
+        assert synth.tool_phase(lines) == LOG_PHASES[n - 1][1], lines[-1]
+
+
+def test_a_running_tool_s_heartbeat_reads_its_log(tmp_path, monkeypatch):
+    monkeypatch.setattr(synth, "HEARTBEAT_S", 0.2)
+    script = ("import sys, time; print('Info: Routing 189 arcs.', flush=True); time.sleep(1)")
+    said = []
+    synth._run([sys.executable, "-c", script], tmp_path, tmp_path / "t.log", "nextpnr-ecp5",
+               said.append)
+    assert said and said[-1] == "nextpnr-ecp5 still running (0 min): routing 189 arcs"
+
+
 def test_a_tool_failure_is_one_line_naming_its_pass_and_error(tmp_path, monkeypatch):
     """A tool that stops with an error: the message names the last pass it
     entered and the error, and keeps the log."""
