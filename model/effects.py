@@ -216,26 +216,72 @@ class Effects:
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "effects") -> Effects:
-        known = {"shade", "lanes", "ambient", "terms"}
-        for k in data:
-            if k not in known:
-                raise InputError(f"{where}.{k}: unknown key (expected one of "
-                                 f"{', '.join(sorted(known))})")
+        """The effects of a configuration's ``[effects]`` table (as
+        :meth:`to_dict` writes it), every value checked: a wrong one raises
+        :class:`InputError` naming its key."""
+        _known_keys(data, {"shade", "lanes", "ambient", "terms"}, where)
+        shade = data.get("shade", False)
+        if not isinstance(shade, bool):
+            raise InputError(f"{where}.shade: expected true or false, got {shade!r}")
+        lanes = data.get("lanes", "normal")
+        if lanes not in tuple(LaneMode):
+            raise InputError(f"{where}.lanes: expected one of "
+                             f"{', '.join(m.value for m in LaneMode)}, got {lanes!r}")
+        ambient = _weight(data.get("ambient", 0.0), f"{where}.ambient")
         terms = data.get("terms", [])
         if not isinstance(terms, list) or not all(isinstance(t, dict) for t in terms):
             raise InputError(f"{where}.terms: expected an array of tables")
-        try:
-            return cls(bool(data.get("shade", False)), data.get("lanes", "normal"),
-                       float(data.get("ambient", 0.0)),
-                       tuple(Term(str(t["kind"]), int(t["light"]),
-                                  tuple(float(c) for c in t["vector"]), float(t["weight"]),
-                                  int(t["power"])) for t in terms))
-        except (KeyError, TypeError, ValueError) as e:
-            raise InputError(f"{where}: malformed ({_shown_error(e)})") from None
+        return cls(shade, lanes, ambient,
+                   tuple(_term(t, f"{where}.terms[{i}]") for i, t in enumerate(terms)))
 
 
-def _shown_error(e: Exception) -> str:
-    return f"missing {e}" if isinstance(e, KeyError) else str(e)
+#: the kinds of shading term
+TERM_KINDS = ("diffuse", "specular", "intensity")
+#: how far from 1 a term's vector's length may be: the vectors are unit
+#: vectors in float64, and a table written by :meth:`Effects.to_dict` gives
+#: them back to the last bit
+UNIT_TOLERANCE = 1e-9
+
+
+def _known_keys(data: dict, known: set, where: str, required: bool = False) -> None:
+    for k in data:
+        if k not in known:
+            raise InputError(f"{where}.{k}: unknown key (expected one of "
+                             f"{', '.join(sorted(known))})")
+    missing = sorted(known - set(data)) if required else []
+    if missing:
+        raise InputError(f"{where}: missing {', '.join(missing)}")
+
+
+def _real(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+
+
+def _weight(value, where: str) -> float:
+    if not _real(value) or value < 0:
+        raise InputError(f"{where}: expected a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def _integer(value, lo: int, hi: int, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise InputError(f"{where}: expected an integer in [{lo}, {hi}], got {value!r}")
+    return value
+
+
+def _term(t: dict, where: str) -> Term:
+    _known_keys(t, {"kind", "light", "vector", "weight", "power"}, where, required=True)
+    if t["kind"] not in TERM_KINDS:
+        raise InputError(f"{where}.kind: expected one of {', '.join(TERM_KINDS)}, "
+                         f"got {t['kind']!r}")
+    v = t["vector"]
+    if not (isinstance(v, list) and len(v) == 3 and all(map(_real, v))
+            and abs(float(np.linalg.norm(v)) - 1.0) <= UNIT_TOLERANCE):
+        raise InputError(f"{where}.vector: expected a unit vector of 3 finite numbers, "
+                         f"got {v!r}")
+    return Term(t["kind"], _integer(t["light"], 0, MAX_LIGHTS - 1, f"{where}.light"),
+                tuple(float(c) for c in v), _weight(t["weight"], f"{where}.weight"),
+                _integer(t["power"], 1, MAX_POWER, f"{where}.power"))
 
 
 # --------------------------------------------------------------------------

@@ -153,7 +153,35 @@ BAD_CONFIGS = [
     ("[timing]\nrow_latency = 1\n", "timing.row_latency = 1 is outside [2, 1000]"),
     ("[timing]\npixel_latency = 0\n", "timing.pixel_latency = 0 is outside [1, 1000]"),
     ("[formats]\nguard = 3\n", "formats.guard: unknown key"),
+    # the [effects] table a run derives from its scene (Effects.to_dict)
+    ("[effects]\nshade = 'false'\n", "effects.shade: expected true or false, got 'false'"),
+    ("[effects]\nlanes = 'bogus'\n", "effects.lanes: expected one of normal, dots"),
+    ("[effects]\nshade = true\nlanes = 'dots'\n[[effects.terms]]\nkind = 'diffuse'\n"
+     "light = 0\nvector = [nan, 0, 1]\nweight = 1.0\npower = 1\n",
+     "effects.terms[0].vector: expected a unit vector of 3 finite numbers, got [nan, 0, 1]"),
+    ("[effects]\nshade = true\nlanes = 'dots'\n[[effects.terms]]\nkind = 'diffuse'\n"
+     "light = 0\nvector = [0, 1]\nweight = 1.0\npower = 1\n", "effects.terms[0].vector"),
+    ("[effects]\nshade = true\nlanes = 'dots'\n[[effects.terms]]\nkind = 'foo'\n"
+     "light = 0\nvector = [0, 0, 1]\nweight = 1.0\npower = 1\n",
+     "effects.terms[0].kind: expected one of diffuse, specular, intensity, got 'foo'"),
+    ("[effects]\nshade = true\nlanes = 'dots'\n[[effects.terms]]\nkind = 'diffuse'\n"
+     "light = 99\nvector = [0, 0, 1]\nweight = -5\npower = 1\n",
+     "effects.terms[0].light: expected an integer in [0, 15], got 99"),
 ]
+
+
+def test_an_effects_table_reads_back_what_a_run_writes():
+    """The effects every example scene derives (its lights' unit vectors
+    and halfway vectors, whole powers) pass the checks of ``[effects]``
+    and read back equal."""
+    from arcshade.model.effects import Effects, all_effects, scene_effects
+    from arcshade.model.scene_file import load_scene, screen_triangles
+    from arcshade.sim.examples import example_names, scene_path
+
+    for name in example_names():
+        scene, _ = screen_triangles(load_scene(scene_path(name)))
+        for fx in (scene_effects(scene), all_effects(scene)):
+            assert Effects.from_dict(fx.to_dict()) == fx, name
 
 
 @pytest.mark.parametrize("text,message", BAD_CONFIGS)
