@@ -19,9 +19,10 @@ def example_names() -> list[str]:
 
 def scene_path(scene, option: str = "scene") -> Path:
     """A scene file, or an example's name (``vase``): ``scenes/NAME.toml``
-    in the working folder, else the installed example."""
+    in the working folder, else the installed example. A path with folders
+    in it is a file's, never an example's name."""
     p = Path(scene)
-    if p.suffix != ".toml" and not p.is_file():
+    if p.suffix != ".toml" and not p.is_file() and p.parent == Path("."):
         p = next((d / f"{p.name}.toml" for d in (Path("scenes"), EXAMPLES)
                   if (d / f"{p.name}.toml").is_file()), p)
     if not p.is_file():
