@@ -31,7 +31,11 @@ class Mesh:
     positions : (V, 3) float64; normals : (N, 3) float64 unit vectors;
     faces : (F, 3) int64 indices into ``positions``;
     face_normals : (F, 3) int64 indices into ``normals``;
-    name : where it came from
+    name : where it came from;
+    face_lines, face_corners : for a mesh read from a file, (F,) int64 the
+        line of each triangle's face record and (F, 3) int64 the positions
+        (from 1) of its corners in that record (a polygon's fan shares its
+        line); None for a built-in mesh
     """
 
     positions: np.ndarray
@@ -39,6 +43,22 @@ class Mesh:
     faces: np.ndarray
     face_normals: np.ndarray
     name: str
+    face_lines: np.ndarray | None = None
+    face_corners: np.ndarray | None = None
+
+    def place(self, face: int, corners: tuple = ()) -> str:
+        """Where triangle ``face`` (and its ``corners``, 0 to 2) is, as its
+        file says it: ``line 9 vertices 1 and 3``, or for a built-in mesh
+        ``face 12 vertex 2``."""
+        if self.face_lines is None:
+            at, numbers = f"face {face + 1}", [j + 1 for j in corners]
+        else:
+            at = f"line {int(self.face_lines[face])}"
+            numbers = [int(self.face_corners[face, j]) for j in corners]
+        if not numbers:
+            return at
+        plural = "vertices" if len(numbers) > 1 else "vertex"
+        return f"{at} {plural} {' and '.join(map(str, numbers))}"
 
     @classmethod
     def smooth(cls, positions, normals, faces, name) -> Mesh:

@@ -57,6 +57,7 @@ def load_obj(path: str | Path) -> Mesh:
     path = Path(path)
     text = read_input(path)
     pos, nrm, faces, fnorm = [], [], [], []
+    nrm_lines, lines, corners = [], [], []  # where each vn and each triangle is
     any_without = False
     for lineno, line in enumerate(text.splitlines(), 1):
         words = line.split("#", 1)[0].split()
@@ -67,6 +68,7 @@ def load_obj(path: str | Path) -> Mesh:
             pos.append(_floats(path, lineno, args, 3, "v"))
         elif kind == "vn":
             nrm.append(_floats(path, lineno, args, 3, "vn"))
+            nrm_lines.append(lineno)
         elif kind == "f":
             if len(args) < 3:
                 raise InputError(f"{path}: line {lineno}: face needs 3 or more vertices, "
@@ -87,6 +89,8 @@ def load_obj(path: str | Path) -> Mesh:
             for k in range(1, len(vi) - 1):  # fan
                 faces.append([vi[0], vi[k], vi[k + 1]])
                 fnorm.append([ni[0], ni[k], ni[k + 1]])
+                lines.append(lineno)
+                corners.append([1, k + 1, k + 2])
         elif kind not in _IGNORED:
             raise InputError(f"{path}: line {lineno}: unknown record {shown(kind)}")
     if not faces:
@@ -107,13 +111,17 @@ def load_obj(path: str | Path) -> Mesh:
         base = len(n)
         n = np.concatenate([n, per_vertex])
         fn = np.where(fn < 0, f + base, fn)
-    length = np.linalg.norm(n, axis=1)
+    # the length without overflow (components up to 1e308)
+    big = np.abs(n).max(axis=1, initial=0.0)
+    length = big * np.linalg.norm(n / np.where(big > 0, big, 1.0)[:, None], axis=1)
     used = np.unique(fn)
     bad = used[length[used] < 1e-12]
     if bad.size:
-        raise InputError(f"{path}: normal {int(bad[0]) + 1}: zero length"
+        raise InputError(f"{path}: line {nrm_lines[bad[0]]}: normal {int(bad[0]) + 1}: "
+                         "zero length"
                          if bad[0] < len(nrm) else
                          f"{path}: vertex {int(bad[0] - len(nrm)) + 1}: no normal (its faces "
                          "have no area)")
     n = n / np.where(length > 0, length, 1.0)[:, None]
-    return Mesh(p, n, f, fn, str(path))
+    return Mesh(p, n, f, fn, str(path), np.asarray(lines, dtype=np.int64),
+                np.asarray(corners, dtype=np.int64).reshape(-1, 3))

@@ -78,6 +78,7 @@ class Scene:
     material: Material
     config: PipelineConfig | None = None  #: the scene's [pipeline], if it has one
     transform: dict = field(default_factory=dict)
+    source: str = ""  #: the scene file it was read from ("" for a built-in scene)
 
 
 # ---------------------------------------------------------------------------
@@ -230,7 +231,7 @@ def load_scene(path: str | Path) -> Scene:
             config = PipelineConfig.from_dict(p, f"{path}: pipeline")
         except ConfigError as e:
             raise InputError(str(e)) from None
-    return Scene(name, mesh, cam, tuple(lights), mat, config, transform)
+    return Scene(name, mesh, cam, tuple(lights), mat, config, transform, str(path))
 
 
 # ---------------------------------------------------------------------------
@@ -300,12 +301,13 @@ def screen_triangles(scene: Scene) -> tuple[ScreenTriangles, dict]:
     limit = MAX_SCREEN - 1e-3
     beyond = keep & ~(np.abs(xy) < limit).all(axis=(1, 2))
     if beyond.any():
-        raise InputError(f"{scene.mesh.name}: face {int(np.argmax(beyond)) + 1}: projects to "
-                         f"pixels beyond (-{MAX_SCREEN}, {MAX_SCREEN}); move the camera back")
+        raise InputError(f"{scene.source or scene.name}: camera: {scene.mesh.name} "
+                         f"{scene.mesh.place(int(np.argmax(beyond)))} projects to pixels beyond "
+                         f"(-{MAX_SCREEN}, {MAX_SCREEN}); move the camera back")
     counts["kept"] = int(np.count_nonzero(keep))
-    mesh_path = scene.mesh.name
-    normals = check_normals(nrm[keep], mesh_path,
-                            lambda i, j: f"face {int(np.flatnonzero(keep)[i]) + 1} normal {j}")
+    kept = np.flatnonzero(keep)
+    normals = check_normals(nrm[keep], scene.mesh.name,
+                            lambda i, js: scene.mesh.place(int(kept[i]), js))
     tris = ScreenTriangles(w, h, xy[keep], normals, scene.name,
                            lights=np.array([lt.direction for lt in scene.lights]).reshape(-1, 3),
                            intensities=np.array([lt.intensity for lt in scene.lights]),

@@ -87,24 +87,25 @@ def check_normals(normals, path, where_of):
     """Renormalise ``(T, 3, 3)`` normals; refuse NaN, infinite or zero ones and
     triangles whose normals are more than :data:`MAX_NORMAL_SPREAD_DEG` apart.
 
-    ``where_of(t, j)`` names the place of normal ``j`` of triangle ``t``.
+    ``where_of(t, js)`` names the place of the normals ``js`` (a tuple of
+    corners, 0 to 2) of triangle ``t``.
     """
     normals = np.asarray(normals, dtype=np.float64)
     bad = ~np.isfinite(normals).all(axis=-1)
     if bad.any():
         t, j = np.argwhere(bad)[0]
-        _fail(path, where_of(t, j), "normal is not finite")
+        _fail(path, where_of(t, (j,)), "normal is not finite")
     # the length without overflow (components up to 1e308) or underflow
     big = np.abs(normals).max(axis=-1)
     unit = normals / np.where(big > 0, big, 1.0)[..., None]
     length = big * np.linalg.norm(unit, axis=-1)
     if (length < 1e-9).any():
         t, j = np.argwhere(length < 1e-9)[0]
-        _fail(path, where_of(t, j), "normal has zero length")
+        _fail(path, where_of(t, (j,)), "normal has zero length")
     normals = unit / np.linalg.norm(unit, axis=-1)[..., None]
     for t, (a, b) in _wide_pairs(normals):
         deg = np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(normals[t, a] - normals[t, b]) / 2)))
-        _fail(path, f"{where_of(t, a)} and n[{b}]",
+        _fail(path, where_of(t, (a, b)),
               f"vertex normals {deg:.1f} deg apart; the pipeline interpolates up to "
               f"{MAX_NORMAL_SPREAD_DEG:.0f} deg (split the triangle)")
     return normals
@@ -169,5 +170,6 @@ def load_triangles(path: str | Path) -> ScreenTriangles:
         normals.append([_number_list(path, f"{where}.n[{j}]", tri["n"][j], 3) for j in range(3)])
     verts = np.asarray(verts, dtype=np.float64).reshape(-1, 3, 2)
     normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3, 3)
-    normals = check_normals(normals, path, lambda t, j: f"triangles[{t}].n[{j}]")
+    normals = check_normals(normals, path, lambda t, js: f"triangles[{t}]."
+                            + " and ".join(f"n[{j}]" for j in js))
     return ScreenTriangles(dims[0], dims[1], verts, normals, path.stem)

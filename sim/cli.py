@@ -354,6 +354,10 @@ def main(argv: list[str] | None = None) -> int:
         commands = {"run": _cmd_run, "bounds": _cmd_bounds, "verilog": _cmd_verilog,
                     "config": _cmd_config, "synth": _cmd_synth, "sweep": _cmd_sweep,
                     "advise": _cmd_advise}
+        if getattr(args, "out", None) is not None:
+            from .outputs import check_output_folder
+
+            check_output_folder(args.out)
         return commands[command](args)
     except InputError as e:
         print(f"arcshade: error: {e}", file=sys.stderr)

@@ -16,9 +16,27 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from arcshade.model.errors import InputError
 
-__all__ = ["staged_output", "write_json", "write_npz", "write_image", "write_heatmap",
-           "write_compare"]
+__all__ = ["check_output_folder", "staged_output", "write_json", "write_npz", "write_image",
+           "write_heatmap", "write_compare"]
+
+
+def check_output_folder(out_dir: str | Path) -> None:
+    """Refuse an output folder that cannot be written, before any work: a
+    staging folder is made and removed in its nearest existing folder (a
+    permission check alone misses file systems such as ``/proc``)."""
+    out = Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out_dir}: exists and is not a folder")
+    here = out if out.exists() else out.parent
+    while not here.exists():
+        here = here.parent
+    try:
+        Path(tempfile.mkdtemp(prefix=".arcshade-check.", dir=here)).rmdir()
+    except OSError as e:
+        raise InputError(f"{out_dir}: cannot write the output folder there "
+                         f"({e.strerror or e})") from None
 
 
 @contextmanager
@@ -26,8 +44,12 @@ def staged_output(out_dir: str | Path):
     """Yield a staging folder; on success move its files into ``out_dir``."""
     out = Path(out_dir)
     parent = out.resolve().parent
-    parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    except OSError as e:
+        raise InputError(f"{out_dir}: cannot write the output folder there "
+                         f"({e.strerror or e})") from None
     try:
         yield stage
         out.mkdir(parents=True, exist_ok=True)

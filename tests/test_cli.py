@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -200,6 +201,19 @@ def test_missing_file_is_one_line(tmp_path):
     p = run_cli("run", "--triangles", str(tmp_path / "nope.json"), "--out", str(tmp_path / "o"))
     assert p.returncode == 2 and "nope.json: cannot read" in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys):
+    """Before any work: one line naming the folder as given (not a staging
+    folder), exit 2, nothing left behind."""
+    (tmp_path / "a_file").write_text("")
+    for out, problem in ((tmp_path / "a_file", "exists and is not a folder"),
+                         (tmp_path / "a_file" / "out", "cannot write the output folder there"),
+                         (Path("/proc/arcshade-out"), "cannot write the output folder there")):
+        assert main(["run", "--out", str(out), "-q"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err == [f"arcshade: error: {out}: {problem}" + err[0].split(problem, 1)[1]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
 
 
 def test_failed_run_keeps_the_previous_good_result(default_run, tmp_path):

@@ -167,7 +167,13 @@ BAD_OBJ = [
     ("v 0 0 nan\n", "line 1: v: nan is not finite"),
     ("v 0 0\n", "line 1: v needs 3 numbers"),
     ("v 0 0 x\n", 'line 1: v: "x" is not a number'),
-    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n", "zero length"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n",
+     "line 4: normal 1: zero length"),
+    # a quad's second fan triangle (corners 1, 3, 4): named by the face's line and corners
+    ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nvn 0.9 0 -0.1\n"
+     "f 1//1 2//2 3//3 4//4\n", "line 9 vertices 3 and 4: vertex normals 96.3 deg apart"),
+    # positions near the float64 range: refused by the camera, without an overflow warning
+    ("v 0 0 0\nv 1e300 0 0\nv 0 1 0\nf 1 2 3\n", "m.obj line 4 projects to pixels beyond"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2 3\n", "normals for some vertices"),
     ("v 0 0 0\nv 1 0 0\nf 1 2\n", "face needs 3 or more vertices"),
     ("bogus 1 2\n", 'unknown record "bogus"'),
@@ -202,6 +208,8 @@ BAD_SCENES = [
     ('[mesh]\nbuiltin = "sphere"\n[pipeline.formats]\nnormal_frac = 2\n', "normal_frac = 2"),
     ('scale = 2\n[mesh]\nbuiltin = "sphere"\n', "scale: unknown key"),
     ('[mesh]\nbuiltin = "sphere"\nscale = -1\n', "mesh.scale: -1 must be above 0"),
+    ('[mesh]\nbuiltin = "sphere"\nscale = 1e6\n',
+     "s.toml: camera: sphere 24x48 face 492 projects to pixels beyond (-4096, 4096)"),
 ]
 
 
