@@ -29,8 +29,8 @@ from arcshade.sim import verilator
 from arcshade.sim.cosim import run_rtl
 from arcshade.sim.synth import word_cells
 
-#: the pipelines, smallest first: the two baselines, and the method's
-#: narrow, default and wide configurations (the narrow and wide ones as the
+#: the pipelines: the two baselines, and the method's narrow,
+#: per-scanline, default and wide configurations (the narrow and wide ones as the
 #: test suite's co-simulations run them)
 DESIGNS = {
     "gouraud": {"method": {"mode": "per-scanline", "interpolation": "gouraud"}},
