@@ -14,7 +14,7 @@ from pathlib import Path
 
 from arcshade.model.config import Interpolation, PipelineConfig
 from arcshade.model.errors import InputError
-from arcshade.model.scenes import load_triangles
+from arcshade.model.scenes import MAX_SCREEN, load_triangles
 from arcshade.sim.examples import scene_path
 
 from arcshade import __version__
@@ -47,8 +47,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="golden: the bit-accurate numpy model (default); pysim, icarus, "
                      "verilator: also the RTL in the Amaranth simulator, in cocotb + Icarus "
                      "Verilog or in Verilator, compared pixel for pixel and cycle for cycle")
-    run.add_argument("--size", type=int, default=256, metavar="N",
-                     help="default scene only: N x N pixels (default 256)")
+    run.add_argument("--size", type=int, default=None, metavar="N",
+                     help="the built-in default scene only: N x N pixels (default 256)")
     run.add_argument("--effects", choices=["scene", "all"], default="scene",
                      help="scene (default): simulate only the lanes and shading units the "
                           "scene calls for; all: the full set (three normal lanes, per-pixel "
@@ -148,6 +148,10 @@ def _cmd_run(args) -> int:
     front_end = None
     if args.scene and args.triangles:
         raise InputError(f"{args.scene}: give a scene file or --triangles, not both")
+    if args.size is not None and (args.scene or args.triangles):
+        raise InputError(f"--size: sizes the built-in default scene only; "
+                         f"{args.scene or args.triangles} gives its own size (a scene file in "
+                         "[camera] width and height, a triangles file in width and height)")
     if args.scene:
         sc = load_scene(scene_path(args.scene))
         scene, front_end = screen_triangles(sc)
@@ -156,9 +160,10 @@ def _cmd_run(args) -> int:
     elif args.triangles:
         scene = load_triangles(args.triangles)
     else:
-        if not 8 <= args.size <= 4096:
-            raise InputError(f"--size: {args.size} is outside [8, 4096]")
-        scene = default_scene(args.size)
+        size = 256 if args.size is None else args.size
+        if not 8 <= size <= MAX_SCREEN:
+            raise InputError(f"--size: {size} is outside [8, {MAX_SCREEN}]")
+        scene = default_scene(size)
     cfg = cfg if cfg is not None else PipelineConfig()
     progress = Progress(args.quiet)
     res = simulate(scene, cfg, progress, args.effects)
@@ -250,8 +255,8 @@ def _cmd_verilog(args) -> int:
 def _screen(args) -> None:
     for key in ("width", "height"):
         v = getattr(args, key)
-        if not 1 <= v <= 4096:
-            raise InputError(f"--{key}: {v} is outside [1, 4096]")
+        if not 1 <= v <= MAX_SCREEN:
+            raise InputError(f"--{key}: {v} is outside [1, {MAX_SCREEN}]")
 
 
 def _cmd_synth(args) -> int:
@@ -346,14 +351,16 @@ def _cmd_config(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    commands = {"run": _cmd_run, "bounds": _cmd_bounds, "verilog": _cmd_verilog,
+                "config": _cmd_config, "synth": _cmd_synth, "sweep": _cmd_sweep,
+                "advise": _cmd_advise}
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # no command means run: `arcshade`, `arcshade vase`, `arcshade --size 64`
+    if not argv or (argv[0] not in commands and argv[0] not in ("-h", "--help", "--version")):
+        argv = ["run", *argv]
     args = _parser().parse_args(argv)
-    command = args.command or "run"
-    if args.command is None:
-        args = _parser().parse_args(["run", *(argv or sys.argv[1:])])
+    command = args.command
     try:
-        commands = {"run": _cmd_run, "bounds": _cmd_bounds, "verilog": _cmd_verilog,
-                    "config": _cmd_config, "synth": _cmd_synth, "sweep": _cmd_sweep,
-                    "advise": _cmd_advise}
         if getattr(args, "out", None) is not None:
             from .outputs import check_output_folder
 

@@ -216,6 +216,19 @@ def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
 
 
+def test_no_command_means_run_and_size_is_the_default_scene_s(tmp_path, capsys):
+    """``arcshade --size 16`` runs the default scene at 16 x 16; ``--size``
+    beside a scene, which gives its own size, is refused rather than
+    dropped."""
+    out = tmp_path / "o"
+    assert main(["--size", "16", "--out", str(out), "-q"]) == 0
+    assert json.loads((out / "report.json").read_text())["scene"]["width"] == 16
+    assert main(["icosahedron", "--size", "32", "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--size: sizes the built-in default scene only" in err[0]
+    assert not (tmp_path / "bad").exists()
+
+
 def test_failed_run_keeps_the_previous_good_result(default_run, tmp_path):
     out, _ = default_run
     before = (out / "report.json").read_bytes()
