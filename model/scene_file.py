@@ -252,7 +252,8 @@ def screen_triangles(scene: Scene) -> tuple[ScreenTriangles, dict]:
 
     Returns the stream (with per-vertex ``depth``, linear on screen: larger
     is farther) and a dict of triangle counts: ``mesh``, ``behind_camera``,
-    ``back_faces``, ``off_screen``, ``kept``.
+    ``back_faces``, ``degenerate`` (culled with no area on screen),
+    ``off_screen``, ``kept``.
     """
     cam = scene.camera
     pos, nrm = scene.mesh.triangles()  # (F, 3, 3) each
@@ -291,7 +292,11 @@ def screen_triangles(scene: Scene) -> tuple[ScreenTriangles, dict]:
     area = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     facing = area < 0 if cam.cull_back_faces else np.ones(len(pos), dtype=bool)
     keep = front_ok & facing
-    counts["back_faces"] = int(np.count_nonzero(front_ok & ~facing))
+    # culling also drops the triangles of no area on screen (edge on, or
+    # collinear in the mesh), which face neither way: counted apart
+    flat = area == 0
+    counts["back_faces"] = int(np.count_nonzero(front_ok & ~facing & ~flat))
+    counts["degenerate"] = int(np.count_nonzero(front_ok & ~facing & flat))
     lo, hi = xy.min(axis=1), xy.max(axis=1)
     on_screen = (hi[:, 0] > 0) & (lo[:, 0] < w) & (hi[:, 1] > 0) & (lo[:, 1] < h)
     counts["off_screen"] = int(np.count_nonzero(keep & ~on_screen))

@@ -361,6 +361,10 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
     return report
 
 
+#: what the front end drops a scene's triangles for (``report.json`` ``front_end``)
+FRONT_END_DROPS = ("behind_camera", "back_faces", "degenerate", "off_screen")
+
+
 def summary_lines(report: dict) -> list[str]:
     """The short summary printed after a run."""
     e = report["error"]
@@ -370,14 +374,22 @@ def summary_lines(report: dict) -> list[str]:
         s = e[k]
         return f"max {s['max_deg']:.4f}  mean {s['mean_deg']:.5f}  p99 {s['p99_deg']:.4f} deg"
 
+    per_pixel = "no pixels" if c["per_pixel"] is None else f"{c['per_pixel']} per pixel"
     lines = [
         f"scene {report['scene']['name']}: {report['triangles']} triangles, "
         f"{report['pixels']} pixels, {report['rows']} rows",
-        f"cycles {c['total']} ({c['per_pixel']} per pixel), sim {report['sim']['name']}",
+        f"cycles {c['total']} ({per_pixel}), sim {report['sim']['name']}",
         *([f"effects {report['effects']['summary']}; "
            f"units {', '.join(report['effects']['units']) or 'none'}"]
           if report.get("effects") else []),
     ]
+    if report["pixels"] == 0:
+        fe = report.get("front_end")
+        dropped = (f" (of the mesh's {fe['mesh']} triangles: "
+                   + ", ".join(f"{fe[k]} {k.replace('_', ' ')}" for k in FRONT_END_DROPS)
+                   + ")") if fe else ""
+        return lines + [f"no pixels to measure an error on: the stream covers none{dropped}"] + (
+            [f"bit exact: {report['bit_exact']}"] if "bit_exact" in report else [])
     il = e.get("intensity_lsb")
     if il is not None:
         lines.append(f"intensity      max {il['max']:.0f}  mean {il['mean']:.4f} LSB")

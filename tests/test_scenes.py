@@ -59,8 +59,8 @@ def test_the_sphere_scene_file_is_the_built_in_scene():
     b, counts = screen_triangles(load_scene(Path("scenes/sphere.toml")))
     np.testing.assert_allclose(b.verts, a.verts, atol=1e-9)
     np.testing.assert_allclose(b.normals, a.normals, atol=1e-12)
-    assert counts == {"mesh": 2208, "behind_camera": 0, "back_faces": 1104, "off_screen": 0,
-                      "kept": 1104}
+    assert counts == {"mesh": 2208, "behind_camera": 0, "back_faces": 1104, "degenerate": 0,
+                      "off_screen": 0, "kept": 1104}
 
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
@@ -104,6 +104,23 @@ def test_the_depth_test_keeps_the_nearest_pixel(near_first):
     # one pixel per position
     pid = y[vis] * 16 + interp.x[vis]
     assert np.unique(pid).size == pid.size
+
+
+def test_a_scene_with_nothing_to_draw_says_so(tmp_path, capsys):
+    """A mesh whose one triangle is collinear: culled as degenerate (not as
+    a back face), and the summary says there is no error to measure rather
+    than printing zeros."""
+    (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nvn 0 0 1\nf 1//1 2//1 3//1\n")
+    (tmp_path / "s.toml").write_text('[mesh]\nobj = "m.obj"\n')
+    assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")]) == 0
+    rep = json.loads((tmp_path / "o" / "report.json").read_text())
+    assert rep["front_end"] == {"mesh": 1, "behind_camera": 0, "back_faces": 0, "degenerate": 1,
+                                "off_screen": 0, "kept": 0}
+    assert rep["pixels"] == 0 and rep["cycles"]["total"] == 0
+    out = capsys.readouterr().out
+    assert "cycles 0 (no pixels)" in out
+    assert "no pixels to measure an error on" in out and "1 degenerate" in out
+    assert "approximation" not in out
 
 
 def test_back_faces_and_cameras(tmp_path):
