@@ -39,6 +39,7 @@ from .errors import InputError
 from .fixed import FixedFormat, Rounding, shift_round
 
 __all__ = [
+    "EFFECT_CHOICES",
     "INTENSITY_BITS",
     "MAX_POWER",
     "MAX_LIGHTS",
@@ -69,6 +70,9 @@ MAX_WEIGHT = 256.0
 #: the most lights a scene may have: two terms each, and the shading unit's
 #: sum of ``2 * MAX_LIGHTS`` products of ``2 * 28``-bit words stays in int64
 MAX_LIGHTS = 16
+
+#: ``--effects``: derive them from the scene, or force the full set
+EFFECT_CHOICES = ("scene", "all")
 
 #: the viewer's direction, screen space (the halfway vector's other half)
 VIEWER = (0.0, 0.0, 1.0)

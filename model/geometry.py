@@ -143,10 +143,6 @@ class Frame:
             raster, left, right, left_row, right_row, g_left, g_right, steps, subpixel_bits,
         )
 
-    # ------------------------------------------------------------------
-    def edge_index(self, edge_of_row: np.ndarray) -> np.ndarray:
-        """Flat ``(T * 3)`` edge id of each row's ``left`` or ``right`` edge."""
-        return self.raster.tri * 3 + edge_of_row
 
     def pixel_rows(self):
         """Visible pixels in stream order: ``(row, x, step)`` where ``step`` is

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from arcshade.model.config import Interpolation, PipelineConfig
+from arcshade.model.effects import EFFECT_CHOICES
 from arcshade.model.errors import InputError
 from arcshade.model.scenes import MAX_SCREEN, load_triangles
 from arcshade.sim.examples import scene_path
@@ -49,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
                      "Verilog or in Verilator, compared pixel for pixel and cycle for cycle")
     run.add_argument("--size", type=int, default=None, metavar="N",
                      help="the built-in default scene only: N x N pixels (default 256)")
-    run.add_argument("--effects", choices=["scene", "all"], default="scene",
+    run.add_argument("--effects", choices=EFFECT_CHOICES, default="scene",
                      help="scene (default): simulate only the lanes and shading units the "
                           "scene calls for; all: the full set (three normal lanes, per-pixel "
                           "dot products, every unit, subdivision), for comparison")
@@ -63,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     vl.add_argument("--scene", metavar="SCENE.toml", type=Path,
                     help="elaborate the lanes and shading units this scene calls for, at its "
                          "screen size (default: normals only)")
-    vl.add_argument("--effects", choices=["scene", "all"], default="scene",
+    vl.add_argument("--effects", choices=EFFECT_CHOICES, default="scene",
                     help="with --scene: its own effects (default) or the full set")
     vl.add_argument("--width", type=int, default=256, help="screen width (default 256)")
     vl.add_argument("--height", type=int, default=256, help="screen height (default 256)")
@@ -74,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     sy.add_argument("--scene", metavar="SCENE.toml", type=Path,
                     help="elaborate the lanes and shading units this scene calls for, at its "
                          "screen size (default: normals only)")
-    sy.add_argument("--effects", choices=["scene", "all"], default="scene",
+    sy.add_argument("--effects", choices=EFFECT_CHOICES, default="scene",
                     help="with --scene: its own effects (default) or the full set")
     sy.add_argument("--speed", type=int, default=6, help="ECP5 speed grade: 6, 7 or 8 "
                     "(default 6)")
@@ -134,15 +135,14 @@ def _parser() -> argparse.ArgumentParser:
     ad.add_argument("--out", metavar="DIR", type=Path, default=Path("out/advise"))
     ad.add_argument("-q", "--quiet", action="store_true")
 
-    cfg = sub.add_parser("config", help="print the default configuration as TOML")
-    cfg.set_defaults()
+    sub.add_parser("config", help="print the default configuration as TOML")
     return p
 
 
 def _cmd_run(args) -> int:
     from arcshade.model.scene_file import default_scene, load_scene, screen_triangles
 
-    from .run import Progress, simulate, summary_lines, write_run
+    from .run import RUN_FILES, Progress, simulate, summary_lines, write_run
 
     cfg = PipelineConfig.load(args.config) if args.config else None
     front_end = None
@@ -195,8 +195,7 @@ def _cmd_run(args) -> int:
     if not args.quiet:
         for line in summary_lines(report):
             print(line)
-        print(f"wrote {args.out}/: report.json shaded.png reference.png error.png "
-              "compare.png pixels.npz")
+        print(f"wrote {args.out}/: {' '.join(RUN_FILES)}")
     return 0
 
 

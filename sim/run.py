@@ -48,7 +48,7 @@ from .outputs import (
     write_npz,
 )
 
-__all__ = ["Progress", "RunResult", "simulate", "write_run"]
+__all__ = ["Progress", "RUN_FILES", "RunResult", "simulate", "write_run"]
 
 
 
@@ -138,8 +138,9 @@ class RunResult:
         }
 
 
-#: ``arcshade run --effects``: derive them from the scene, or force the full set
-EFFECT_CHOICES = ("scene", "all")
+#: the files of a run, as :func:`write_run` writes them
+RUN_FILES = ("report.json", "shaded.png", "reference.png", "error.png", "compare.png",
+             "pixels.npz")
 
 
 def effects_for(scene: ScreenTriangles, cfg: PipelineConfig, which: str = "scene") -> Effects:
@@ -199,7 +200,7 @@ def _effects_report(fx: Effects, full: Effects, split: dict, forced: bool) -> di
 def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
              effects: str = "scene") -> RunResult:
     """Adaptive subdivision, then the golden model with the scene's effects
-    (``effects``: one of :data:`EFFECT_CHOICES`), the float64 algorithm,
+    (``effects``: one of :data:`~arcshade.model.effects.EFFECT_CHOICES`), the float64 algorithm,
     references, budget and cycle model.
 
     The error budget is in degrees of the normal, so when the effects step
@@ -358,6 +359,7 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
             report["cycles"]["total"] = res.rtl.cycles_rtl  # measured on the RTL
         report["timing_s"] = dict(progress.times)
         write_json(stage / "report.json", report)
+        assert sorted(f.name for f in stage.iterdir()) == sorted(RUN_FILES)
     return report
 
 
