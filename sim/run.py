@@ -357,7 +357,6 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
         report["error"]["intensity_lsb"] = intensity_error(shaded, reference, covered)
         if res.rtl is not None:
             report["cycles"]["total"] = res.rtl.cycles_rtl  # measured on the RTL
-        report["timing_s"] = dict(progress.times)
         write_json(stage / "report.json", report)
         assert sorted(f.name for f in stage.iterdir()) == sorted(RUN_FILES)
     return report
