@@ -22,6 +22,10 @@ __all__ = ["check_output_folder", "staged_output", "write_json", "write_npz", "w
            "write_heatmap", "write_compare"]
 
 
+def _unwritable(out_dir, e: OSError) -> InputError:
+    return InputError(f"{out_dir}: cannot write the output folder there ({e.strerror or e})")
+
+
 def check_output_folder(out_dir: str | Path) -> None:
     """Refuse an output folder that cannot be written, before any work: a
     staging folder is made and removed in its nearest existing folder (a
@@ -35,8 +39,7 @@ def check_output_folder(out_dir: str | Path) -> None:
     try:
         Path(tempfile.mkdtemp(prefix=".arcshade-check.", dir=here)).rmdir()
     except OSError as e:
-        raise InputError(f"{out_dir}: cannot write the output folder there "
-                         f"({e.strerror or e})") from None
+        raise _unwritable(out_dir, e) from None
 
 
 @contextmanager
@@ -48,8 +51,7 @@ def staged_output(out_dir: str | Path):
         parent.mkdir(parents=True, exist_ok=True)
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
     except OSError as e:
-        raise InputError(f"{out_dir}: cannot write the output folder there "
-                         f"({e.strerror or e})") from None
+        raise _unwritable(out_dir, e) from None
     try:
         yield stage
         out.mkdir(parents=True, exist_ok=True)
