@@ -73,13 +73,17 @@ def _locked(path: Path):
 def cached_dir(kind: str, key: str, build: Callable[[Path], None]) -> Path:
     """The folder ``cache_root()/kind/key``, built by ``build(folder)`` the
     first time. Concurrent callers wait for one build; a failed build
-    leaves nothing behind."""
+    leaves nothing behind, and the next build of the key removes what a
+    killed one left."""
     final = cache_root() / kind / key
     if (final / ".done").exists():
         return final
     with _locked(final):
         if (final / ".done").exists():
             return final
+        # a build of this key that is not ours, with the lock ours, was killed
+        for stale in final.parent.glob(f".{key}.*"):
+            shutil.rmtree(stale, ignore_errors=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
         try:
             build(tmp)

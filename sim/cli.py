@@ -3,12 +3,15 @@
 ``arcshade run`` renders the built-in default scene (or ``--triangles FILE``)
 through the golden model and writes the run's files; ``arcshade bounds``
 reproduces the seed paper's analytic curves. Bad input gets one line naming
-the file, the place and the problem, and exit status 2.
+the file, the place and the problem, and exit status 2. An interrupt
+(Ctrl-C, or SIGTERM) stops the work and the tools it started, leaves no
+partial output, and exits with 128 plus the signal's number.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -21,6 +24,19 @@ from arcshade.sim.examples import scene_path
 from arcshade import __version__
 
 EXIT_BAD_INPUT = 2
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal that stops the command; unwinding runs every cleanup on the
+    way out (staging folders, cache builds, tool processes)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _interrupt(signum, frame):
+    raise Interrupted(signum)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -359,6 +375,8 @@ def main(argv: list[str] | None = None) -> int:
         argv = ["run", *argv]
     args = _parser().parse_args(argv)
     command = args.command
+    # SIGTERM (`kill`, a job scheduler) unwinds as Ctrl-C does
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         if getattr(args, "out", None) is not None:
             from .outputs import check_output_folder
@@ -371,6 +389,13 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         print(f"arcshade: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt as e:
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"arcshade: {command}: interrupted ({signal.Signals(signum).name})",
+              file=sys.stderr)
+        return 128 + signum
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -164,15 +164,21 @@ def _run(cmd, cwd: Path, log: Path, what: str, say=None):
     t0 = time.perf_counter()
     with open(log, "w") as f:
         proc = subprocess.Popen(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
-        while True:
-            try:
-                proc.wait(timeout=HEARTBEAT_S)
-                break
-            except subprocess.TimeoutExpired:
-                if say is not None:
-                    phase = tool_phase(_log_tail(log))
-                    say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)"
-                        + (f": {phase}" if phase else ""))
+        try:
+            while True:
+                try:
+                    proc.wait(timeout=HEARTBEAT_S)
+                    break
+                except subprocess.TimeoutExpired:
+                    if say is not None:
+                        phase = tool_phase(_log_tail(log))
+                        say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)"
+                            + (f": {phase}" if phase else ""))
+        except BaseException:
+            # interrupted: a nextpnr left behind would run on for hours
+            proc.kill()
+            proc.wait()
+            raise
     if proc.returncode != 0:
         lines = log.read_text(errors="replace").splitlines()
         kept = cache_root() / "synth" / f"failed-{log.name}"

@@ -328,3 +328,27 @@ def test_example_scenes_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{missing}: no such scene file" in err[0]
     assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.parametrize("signum", [2, 15])
+def test_an_interrupt_is_one_line_and_the_signal_s_exit_status(signum, tmp_path):
+    """Ctrl-C (SIGINT) or SIGTERM mid-command: one line, no traceback, exit
+    status 128 plus the signal, and the output folder not made (the run's
+    files are staged, and the staging folder goes on the way out)."""
+    import signal
+
+    name = signal.Signals(signum).name
+    out = tmp_path / "out"
+    # (SIGINT's handler set as a terminal's session finds it: a test runner's
+    # worker may have inherited SIGINT ignored)
+    script = ("import os, signal, sys, arcshade.sim.run as r; "
+              "signal.signal(signal.SIGINT, signal.default_int_handler); "
+              f"r.write_json = lambda *a: os.kill(os.getpid(), {signum}); "
+              "from arcshade.sim.cli import main; "
+              f"sys.exit(main(['run', '--size', '16', '--out', {str(out)!r}]))")
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 128 + signum, r.stderr
+    assert r.stderr.endswith(f"\narcshade: run: interrupted ({name})\n")  # after progress
+    assert "Traceback" not in r.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == []

@@ -351,6 +351,28 @@ def test_a_running_tool_s_heartbeat_reads_its_log(tmp_path, monkeypatch):
     assert said and said[-1] == "nextpnr-ecp5 still running (0 min): routing 189 arcs"
 
 
+def test_an_interrupted_flow_stops_its_tool(tmp_path, monkeypatch):
+    """Interrupted while a tool runs (Ctrl-C, or SIGTERM as the command
+    turns it), the flow kills the tool: a nextpnr left behind would run on
+    for hours."""
+    monkeypatch.setattr(synth, "HEARTBEAT_S", 0.1)
+    started = []
+    popen = synth.subprocess.Popen
+
+    def keep(*args, **kwargs):
+        started.append(popen(*args, **kwargs))
+        return started[-1]
+
+    def interrupt(line):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(synth.subprocess, "Popen", keep)
+    with pytest.raises(KeyboardInterrupt):
+        synth._run([sys.executable, "-c", "import time; time.sleep(120)"], tmp_path,
+                   tmp_path / "t.log", "nextpnr-ecp5", interrupt)
+    assert started[0].poll() is not None
+
+
 def test_a_tool_failure_is_one_line_naming_its_pass_and_error(tmp_path, monkeypatch):
     """A tool that stops with an error: the message names the last pass it
     entered and the error, and keeps the log."""
