@@ -264,6 +264,11 @@ def normal_error_lsb(deg: float) -> float:
     return float(255.0 * 2.0 * np.sin(np.radians(deg) / 2.0))
 
 
+def _evaluate_indexed(item: tuple[int, Point]) -> tuple[int, dict]:
+    i, point = item
+    return i, evaluate(point)
+
+
 def run_sweep(pts: list[Point], jobs: int = 1, dask: str | None = None,
               progress=None) -> list[dict]:
     """Evaluate every point, in ``jobs`` processes or on the Dask cluster at
@@ -285,12 +290,13 @@ def run_sweep(pts: list[Point], jobs: int = 1, dask: str | None = None,
             for fut in as_completed(futures):
                 done(futures[fut], fut.result())
     elif jobs > 1:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        import multiprocessing
 
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(evaluate, p): i for i, p in enumerate(pts)}
-            for fut in as_completed(futures):
-                done(futures[fut], fut.result())
+        # a Pool, not a ProcessPoolExecutor: leaving it terminates its workers,
+        # so an interrupted sweep stops at once instead of finishing its points
+        with multiprocessing.Pool(jobs) as pool:
+            for i, row in pool.imap_unordered(_evaluate_indexed, enumerate(pts)):
+                done(i, row)
     else:
         for i, p in enumerate(pts):
             done(i, evaluate(p))

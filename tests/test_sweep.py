@@ -206,3 +206,31 @@ def test_the_clock_grid_varies_the_loop_phases_around_the_base(tmp_path, monkeyp
     rows = [sweep.evaluate(p) for p in (pts[0], pts[3])]
     assert [r["lookahead"] for r in rows] == [2, 8]
     assert "- **lookahead**: base: " in sweep.report_markdown(rows)
+
+
+def _slow_but_the_first(point):
+    import time
+
+    if point.knob != "base":
+        time.sleep(120)
+    return {"knob": point.knob}
+
+
+def test_an_interrupted_sweep_stops_its_workers(monkeypatch):
+    """Interrupted while points run in processes, the sweep stops at once:
+    the points still running are stopped, not waited for (they would take
+    120 s each; 60 s is far more than stopping two processes takes)."""
+    import multiprocessing
+    import time
+
+    pts = sweep.points(["sphere"], "reduced", PipelineConfig())[:4]
+    monkeypatch.setattr(sweep, "evaluate", _slow_but_the_first)
+
+    def interrupt(done, total, row):
+        raise KeyboardInterrupt
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(pts, jobs=2, progress=interrupt)
+    assert time.monotonic() - t0 < 60
+    assert multiprocessing.active_children() == []
