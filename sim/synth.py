@@ -157,6 +157,15 @@ def _log_tail(log: Path, size: int = 1 << 16) -> list[str]:
         return f.read().decode(errors="replace").splitlines()
 
 
+def _exited(proc: subprocess.Popen, timeout: float) -> bool:
+    """Wait up to ``timeout`` seconds for ``proc``; whether it has ended."""
+    try:
+        proc.wait(timeout=timeout)
+        return True
+    except subprocess.TimeoutExpired:
+        return False
+
+
 def _run(cmd, cwd: Path, log: Path, what: str, say=None):
     """Run a tool into ``log``; say every :data:`HEARTBEAT_S` seconds that it
     is still running, and what its log says it is doing (a whole pipeline
@@ -165,15 +174,11 @@ def _run(cmd, cwd: Path, log: Path, what: str, say=None):
     with open(log, "w") as f:
         proc = subprocess.Popen(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT)
         try:
-            while True:
-                try:
-                    proc.wait(timeout=HEARTBEAT_S)
-                    break
-                except subprocess.TimeoutExpired:
-                    if say is not None:
-                        phase = tool_phase(_log_tail(log))
-                        say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)"
-                            + (f": {phase}" if phase else ""))
+            while not _exited(proc, HEARTBEAT_S):
+                if say is not None:
+                    phase = tool_phase(_log_tail(log))
+                    say(f"{what} still running ({(time.perf_counter() - t0) / 60:.0f} min)"
+                        + (f": {phase}" if phase else ""))
         except BaseException:
             # interrupted: a nextpnr left behind would run on for hours
             proc.kill()
