@@ -378,9 +378,9 @@ def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
         far = far / np.maximum(np.linalg.norm(far, axis=-1, keepdims=True), 1e-300)
         theta_s = _angle(n[:, 1], far)
         wobble_s = 3.0 * q_in + 3.0 * _SQRT3 * r * 2.0 ** -f.state_frac
+        step_arc = np.minimum(theta_s + wobble_s, psi)
         q_span = arc_quantisation_bound(
-            psi, span, f, m, coefficient_arc=(np.maximum(theta_s - wobble_s, 0.0),
-                                              np.minimum(theta_s + wobble_s, psi)))
+            psi, span, f, m, coefficient_arc=(np.maximum(theta_s - wobble_s, 0.0), step_arc))
         # the polygon's step comes from the vertex normals (rounded) through
         # the longest scanline's far normal (rounded, renormalised): a
         # relative error of the increment, at most a whole arc's worth
@@ -388,13 +388,17 @@ def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
                                  + psi * 4.0 * 2.0 ** (1 - f.coef_bits))
     else:
         # a row's arc may hold any angle up to psi (a row near a vertex holds almost none)
+        step_arc = psi
         q_span = arc_quantisation_bound(psi, span, f, m, measured_length=True,
                                         coefficient_arc=(np.zeros_like(psi), psi))
     # the span's start offset is an offset_frac word (the row unit's
     # reciprocal multiply, floor): an error of 2**-P pixels moves every pixel
-    # of the span by that times the normals' angle per pixel, which a sliver
-    # makes large (the whole arc at most)
-    gradient = psi / np.maximum(_shortest_span(frame, m), 1e-300)
+    # of the span by that times its step angle, which a sliver makes large
+    # (the whole arc at most). Per triangle every span steps by the polygon's
+    # angle, the longest scanline's arc over its pixels (an arc under one
+    # pixel rescales its offsets by the same 1 / m); per scanline a row's
+    # own arc, at most psi, over its length
+    gradient = step_arc / np.maximum(_shortest_span(frame, m), 1e-300)
     q_offset = np.minimum(2.0 * 2.0 ** -f.offset_frac * gradient, psi)
     quant = q_span + q_offset + ENDPOINT_GAIN * q_edge + q_in  # q_in: the output rounding
     # the largest step angles: an edge's angle over its rows; a span's in

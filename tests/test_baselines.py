@@ -126,6 +126,7 @@ def test_baselines_step_each_span_by_its_own_length():
 
 # -- the RTL -----------------------------------------------------------------
 
+@pytest.mark.rtl
 def test_phong_rtl_is_bit_exact_under_backpressure(tmp_path):
     """The normalisation unit's table, Newton step and products, then the
     shading unit's per-pixel dot products, pixel for pixel under random
@@ -134,6 +135,7 @@ def test_phong_rtl_is_bit_exact_under_backpressure(tmp_path):
     check(cfg, stream(64, 28, False, seed=5, count=4), tmp_path, ready=0.5)
 
 
+@pytest.mark.rtl
 def test_gouraud_rtl_is_bit_and_cycle_exact(tmp_path):
     """One lane, the vertex intensities, stepped linearly and scaled to 8
     bits; in the cycle the cycle model predicts."""
@@ -184,6 +186,7 @@ def test_gouraud_refuses_an_unlit_scene(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.rtl
 @pytest.mark.skipif(shutil.which("verilator") is None, reason="verilator not installed")
 @pytest.mark.parametrize("kind", ["phong", "gouraud"])
 def test_the_baselines_verilog_is_bit_and_cycle_exact_in_verilator(kind, tmp_path):
@@ -201,6 +204,7 @@ def test_the_baselines_verilog_is_bit_and_cycle_exact_in_verilator(kind, tmp_pat
     assert rep["pixels"] > 1000
 
 
+@pytest.mark.rtl
 def test_a_straight_line_in_the_direct_form_with_four_phases(tmp_path):
     """``2c = 2`` exactly: the direct form's loop product is a shift, the
     four interleaved phases step ``4 D`` (cycle exact)."""

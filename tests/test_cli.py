@@ -4,6 +4,7 @@ input (one line, exit status 2, no traceback, nothing written)."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -14,6 +15,7 @@ import pytest
 from arcshade.model.config import PipelineConfig
 from arcshade.sim.cli import main
 
+from .accuracy import MARGIN, load
 from .hard_cases import toml_of
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -44,13 +46,20 @@ def test_default_run_writes_every_output(default_run):
     for part in ("approximation", "quantisation", "total", "vs_phong"):
         for stat in ("max_deg", "mean_deg", "p99_deg"):
             assert rep["error"][part][stat] >= 0
-    assert rep["error"]["total"]["max_deg"] < 0.2
+    # the errors are the default configuration's on the default scene, as
+    # tests/accuracy.json records them (test_accuracy.py holds the record)
+    want = load()["default"]["default scene"]
+    for part in ("quantisation", "approximation"):
+        for stat in ("max", "mean"):
+            assert rep["error"][part][f"{stat}_deg"] == pytest.approx(want[part][stat], rel=MARGIN)
     for name in ("shaded.png", "reference.png", "error.png", "compare.png"):
         assert (out / name).read_bytes()[:8] == PNG
-    # the shading's error in 8-bit LSBs: the default scene's normals are
-    # within 0.03 deg, a fraction of an LSB for all but rounding ties
-    lsb = rep["error"]["intensity_lsb"]
-    assert lsb["max"] <= 1.0 and lsb["mean"] < 0.05
+    # the shading's error in 8-bit LSBs: the lane N.L is off by at most the
+    # total error's chord, so 255 w (N.L) (w = 0.9, the material's diffuse
+    # coefficient) by less than 255 rad(total max) < 0.1 here; two values
+    # that close, each rounded to an integer, differ by at most one
+    assert 255.0 * np.radians(rep["error"]["total"]["max_deg"]) < 1.0
+    assert rep["error"]["intensity_lsb"]["max"] <= 1.0
     with np.load(out / "pixels.npz") as z:
         n = rep["pixels"]
         for k in ("x", "y", "tri", "raw", "normal", "algorithm", "reference"):
@@ -194,13 +203,45 @@ def test_binary_file_is_one_line(tmp_path):
     f = tmp_path / "bad.json"
     f.write_bytes(b"\xff\xfe\x00")
     p = run_cli("run", "--triangles", str(f), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "not UTF-8" in p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr
+    assert str(f) in lines[0] and "not UTF-8" in lines[0]
+    assert list(tmp_path.iterdir()) == [f]  # no output folder, no staging folder
 
 
 def test_missing_file_is_one_line(tmp_path):
     p = run_cli("run", "--triangles", str(tmp_path / "nope.json"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "nope.json: cannot read" in p.stderr
-    assert len(p.stderr.strip().splitlines()) == 1
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr
+    assert f"{tmp_path / 'nope.json'}: cannot read" in lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def _spread_triangle(deg):
+    """A triangle whose first two vertex normals are ``deg`` apart."""
+    a = np.radians(deg)
+    return {"width": 16, "height": 16, "triangles": [
+        {"v": [[1, 1], [14, 2], [3, 13]],
+         "n": [[0, 0, 1], [float(np.sin(a)), 0, float(np.cos(a))], [0, 0, 1]]}]}
+
+
+@pytest.mark.parametrize("deg", [89.5, 90.5])
+def test_the_normal_spread_limit_on_both_sides_of_90_degrees(deg, tmp_path, capsys):
+    """Vertex normals up to 90 degrees apart run; beyond, one line naming the
+    triangle, its corners and the angle, and no output folder."""
+    f = tmp_path / "t.json"
+    f.write_text(json.dumps(_spread_triangle(deg)))
+    out = tmp_path / "o"
+    code = main(["run", "--triangles", str(f), "--out", str(out), "-q"])
+    err = capsys.readouterr().err.strip().splitlines()
+    if deg < 90:
+        assert code == 0 and (out / "report.json").exists()
+        assert err == []
+    else:
+        assert code == 2 and not out.exists()
+        assert err == [f"arcshade: error: {f}: triangles[0].n[0] and n[1]: vertex normals "
+                       f"{deg:.1f} deg apart; the pipeline interpolates up to 90 deg (split "
+                       "the triangle)"], err
 
 
 def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys):
@@ -230,12 +271,21 @@ def test_no_command_means_run_and_size_is_the_default_scene_s(tmp_path, capsys):
 
 
 def test_failed_run_keeps_the_previous_good_result(default_run, tmp_path):
+    """A refused run into a folder of an earlier run leaves every one of its
+    files as it was, and adds none."""
     out, _ = default_run
-    before = (out / "report.json").read_bytes()
+
+    def files():
+        return {p.name: p.read_bytes() for p in sorted(out.iterdir())}
+
+    before = files()
+    assert {"report.json", "pixels.npz", "shaded.png", "reference.png", "error.png",
+            "compare.png"} <= set(before)
     f = tmp_path / "bad.json"
     f.write_text("{")
     assert main(["run", "--triangles", str(f), "--out", str(out)]) == 2
-    assert (out / "report.json").read_bytes() == before
+    assert files() == before
+    assert list(out.parent.iterdir()) == [out]  # no staging folder beside it
 
 
 def test_config_command_prints_the_defaults(capsys):
@@ -244,6 +294,7 @@ def test_config_command_prints_the_defaults(capsys):
     assert PipelineConfig.from_dict(tomllib.loads(text)) == PipelineConfig()
 
 
+@pytest.mark.rtl
 def test_run_with_the_rtl_in_pysim(tmp_path):
     """`--sim pysim`: the report says whether the RTL matched, with the
     RTL's cycle count beside the model's."""
@@ -270,40 +321,49 @@ def _report_without_run_fields(path):
     return rep
 
 
-def test_outputs_are_byte_identical_across_runs_and_simulators(tmp_path):
-    """The same inputs give byte-identical pixels.npz, and report.json equal
-    apart from timing and simulator fields, from the golden model twice and
-    from the Amaranth simulator and Verilator (Icarus, at one cycle a second
-    in this configuration, is checked bit exact in test_simulators)."""
-    import shutil
-
+@pytest.fixture(scope="module")
+def identity_inputs(tmp_path_factory):
+    """Small hard cases on the screen test_simulators uses, in its
+    configuration (so that the two share one Verilator build), and the
+    golden model's outputs for them."""
     from arcshade.model.hard_cases import catalogue, catalogue_scene
 
-    # small hard cases on the screen test_simulators uses (one Verilator build)
+    d = tmp_path_factory.mktemp("identity")
     scene = catalogue_scene(64, 28, cases=[catalogue()[i] for i in (0, 3, 4, 8)])
-    f = tmp_path / "tris.json"
+    f = d / "tris.json"
     f.write_text(json.dumps({"width": scene.width, "height": scene.height, "triangles": [
         {"v": v.tolist(), "n": n.tolist()}
         for v, n in zip(scene.verts, scene.normals, strict=True)]}))
-    # the configuration and screen of test_simulators' CLI run in Verilator,
-    # so that the two share one build
-    cfg = tmp_path / "cfg.toml"
+    cfg = d / "cfg.toml"
     cfg.write_text(toml_of(PipelineConfig().replace(method={"subdivide_depth": 0})))
-    sims = ["golden", "golden", "pysim"] + (["verilator"] if shutil.which("verilator") else [])
-    outs = []
-    for i, sim in enumerate(sims):
-        out = tmp_path / f"o{i}"
-        assert main(["run", "--triangles", str(f), "--config", str(cfg), "--sim", sim,
-                     "--out", str(out), "-q"]) == 0
-        outs.append(out)
-    first = outs[0]
-    for out in outs[1:]:
-        assert (out / "pixels.npz").read_bytes() == (first / "pixels.npz").read_bytes()
-        assert _report_without_run_fields(out / "report.json") == _report_without_run_fields(
-            first / "report.json")
-        for png in ("shaded.png", "reference.png"):
-            assert (out / png).read_bytes() == (first / png).read_bytes()
-    for out in outs[2:]:
+    first = d / "golden"
+    assert main(["run", "--triangles", str(f), "--config", str(cfg), "--out", str(first),
+                 "-q"]) == 0
+    return f, cfg, first
+
+
+@pytest.mark.parametrize("sim", [
+    "golden",
+    pytest.param("pysim", marks=pytest.mark.rtl),
+    pytest.param("verilator", marks=[pytest.mark.rtl, pytest.mark.skipif(
+        shutil.which("verilator") is None, reason="verilator not installed")]),
+])
+def test_outputs_are_byte_identical_across_runs_and_simulators(sim, identity_inputs, tmp_path):
+    """The same inputs give byte-identical pixels.npz and images, and
+    report.json equal apart from timing and simulator fields, from the
+    golden model twice and from the Amaranth simulator and Verilator
+    (Icarus, at one cycle a second in this configuration, is checked bit
+    exact in test_simulators)."""
+    f, cfg, first = identity_inputs
+    out = tmp_path / sim
+    assert main(["run", "--triangles", str(f), "--config", str(cfg), "--sim", sim,
+                 "--out", str(out), "-q"]) == 0
+    assert (out / "pixels.npz").read_bytes() == (first / "pixels.npz").read_bytes()
+    assert _report_without_run_fields(out / "report.json") == _report_without_run_fields(
+        first / "report.json")
+    for png in ("shaded.png", "reference.png"):
+        assert (out / png).read_bytes() == (first / png).read_bytes()
+    if sim != "golden":
         assert json.loads((out / "report.json").read_text())["bit_exact"] is True
 
 

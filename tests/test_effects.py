@@ -27,7 +27,7 @@ from arcshade.model.effects import (
 from arcshade.model.fixed import Rounding
 from arcshade.model.scene_file import load_scene, screen_triangles
 from arcshade.sim.cli import main
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
@@ -90,6 +90,7 @@ def _lanes_in(text, cfg):
     return width // state
 
 
+@pytest.mark.rtl
 @pytest.mark.parametrize("name, lanes, shading", [
     ("normals", 3, False), ("sphere", 1, True), ("vase", 2, True)])
 def test_the_elaborated_design_holds_only_the_scene_effects(name, lanes, shading):
@@ -134,59 +135,81 @@ def test_known_intensities():
     np.testing.assert_array_equal(got, want)
 
 
+def _factor_error(nf: int, mode: str, rounding: Rounding) -> float:
+    """Largest error of a term's factor ``x = clip(N.V, 0, 1)``: a dot lane
+    rounded once, ``u/2``; from normal lanes, ``sum |dN_i| |V_i| + |N_i|
+    |dV_i|`` with both rounded to ``u/2`` per component (``|.|_1 <= sqrt 3``
+    each) plus the dot's own rounding: ``sqrt3 u (1 + u) + r u``."""
+    u = 2.0 ** -nf
+    r = 1.0 if rounding is Rounding.TRUNCATE else 0.5
+    return 0.5 * u if mode == "dots" else np.sqrt(3.0) * u * (1 + u) + r * u
+
+
+def _term_error(nf: int, mode: str, rounding: Rounding, power: int) -> float:
+    """A term's error before its weight: ``x**s`` moves by ``s`` times the
+    factor's (slope at most ``s`` on ``[0, 1]``); each of the at most
+    ``2 bits(s)`` rounded products adds ``r u``, reaching the result with a
+    gain at most ``s``. Capped at 1 (the term's whole range)."""
+    u = 2.0 ** -nf
+    r = 1.0 if rounding is Rounding.TRUNCATE else 0.5
+    s = power
+    return min(s * _factor_error(nf, mode, rounding) + 2 * s.bit_length() * r * u * s, 1.0)
+
+
+def _shading_bound(nf: int, fx: Effects, rounding: Rounding) -> float:
+    """In intensity LSBs: ``255 w`` times each term's error; the weight
+    ``255 w`` rounded to ``WEIGHT_FRAC`` bits, half its LSB per term, the
+    ambient word's likewise; and ``floor(x + 1/2)`` of two values ``e``
+    apart differ by at most ``e + 1``."""
+    bound = 1.0 + 0.5 * 2.0 ** -WEIGHT_FRAC
+    for t in fx.terms:
+        err = _term_error(nf, fx.lanes.value, rounding, t.power)
+        bound += 255.0 * min(t.weight, 256.0) * err + 0.5 * 2.0 ** -WEIGHT_FRAC
+    return bound
+
+
+#: the bound the property is held to at most, in intensity LSBs: beyond a
+#: couple of LSBs an error of the shading unit could hide under it
+SHADING_BOUND_LSB = 2.0
+
+
 @st.composite
 def shading_cases(draw):
+    """Word lengths, lanes, rounding and up to three terms whose weights
+    keep the derived bound under :data:`SHADING_BOUND_LSB`: each term gets
+    an equal share of the bound's ``0.9`` LSB above its floor."""
     nf = draw(st.integers(8, 24))
     count = draw(st.integers(1, 3))
+    mode = draw(st.sampled_from(["normal", "dots"]))
+    rounding = draw(st.sampled_from(list(Rounding)))
     terms = []
     for i in range(count):
         v = _unit([draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), draw(st.floats(0.1, 1))])
         kind = draw(st.sampled_from(["diffuse", "specular"]))
         power = 1 if kind == "diffuse" else draw(st.integers(1, MAX_POWER))
-        terms.append(Term(kind, i, v, draw(st.floats(0, 2)), power))
-    mode = draw(st.sampled_from(["normal", "dots"]))
+        share = 0.9 / count / (255.0 * _term_error(nf, mode, rounding, power))
+        terms.append(Term(kind, i, v, draw(st.floats(0, min(2.0, share))), power))
     fx = Effects(True, mode, draw(st.floats(0, 0.5)), tuple(terms))
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     n = rng.normal(size=(64, 3))
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    rounding = draw(st.sampled_from(list(Rounding)))
     return nf, fx, n, rounding
 
 
-@settings(deadline=None, max_examples=300)
 @given(shading_cases())
 def test_the_shading_unit_is_within_its_bound(case):
     """``shade_words`` on rounded lanes against ``shade_float`` on the exact
-    normals, ``u = 2**-F``, ``r`` the rounding's largest error in LSBs.
-
-    * factor ``x = clip(N.V, 0, 1)`` (1-Lipschitz): a dot lane rounded once,
-      ``u/2``; from normal lanes, ``sum |dN_i| |V_i| + |N_i| |dV_i|`` with
-      both rounded to ``u/2`` per component (``|.|_1 <= sqrt 3`` each) plus
-      the dot's own rounding: ``sqrt3 u + r u``;
-    * ``x**s`` moves by ``s`` times that (slope at most ``s`` on ``[0, 1]``);
-      each of the at most ``2 bits(s)`` rounded products adds ``r u``, and
-      reaches the result with a gain at most ``s``;
-    * the weight ``255 w`` rounded to ``WEIGHT_FRAC`` bits: half its LSB per
-      term, the ambient word's likewise (in intensity LSBs);
-    * ``floor(x + 1/2)`` of two values ``e`` apart differ by at most ``e + 1``.
-    """
+    normals, within :func:`_shading_bound` (under two LSBs in every case)."""
     nf, fx, n, rounding = case
     fmt = PipelineConfig().formats.normal.__class__(True, 1, nf)
-    r = 1.0 if rounding is Rounding.TRUNCATE else 0.5
-    u = 2.0 ** -nf
     if fx.lanes is LaneMode.DOTS:
         lanes = fmt.quantise(n @ fx.lane_vectors.T)
-        factor_err = 0.5 * u
     else:
         lanes = fmt.quantise(n)
-        factor_err = np.sqrt(3.0) * u * (1 + u) + r * u
     got = shade_words(lanes, fx, nf, rounding)
     want = shade_float(n, fx)
-    bound = 1.0 + 0.5 * 2.0 ** -WEIGHT_FRAC
-    for t in fx.terms:
-        s = t.power
-        err = s * factor_err + 2 * s.bit_length() * r * u * s
-        bound += 255.0 * min(t.weight, 256.0) * min(err, 1.0) + 0.5 * 2.0 ** -WEIGHT_FRAC
+    bound = _shading_bound(nf, fx, rounding)
+    assert bound < SHADING_BOUND_LSB
     assert np.all(np.abs(got - want) <= bound), (np.abs(got - want).max(), bound)
 
 
@@ -194,6 +217,7 @@ def test_the_shading_unit_is_within_its_bound(case):
 # the RTL with shading, in Verilator
 
 
+@pytest.mark.rtl
 @pytest.mark.skipif(shutil.which("verilator") is None, reason="verilator not installed")
 def test_shaded_scene_bit_and_cycle_exact_in_verilator(tmp_path):
     """The vase (two lanes, shininess 24: five squaring stages) at 64 x 80:

@@ -28,22 +28,15 @@ from arcshade.model.fixed import (
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-SETTINGS = settings(max_examples=100, deadline=None, database=None)
+from .exact import ref_round
+
+SETTINGS = settings(deadline=None, database=None)
 HALF = Fraction(1, 2)
 ROUNDINGS = list(Rounding)
 
 
 # --------------------------------------------------------------------------
 # independent exact references
-
-
-def ref_round(x: Fraction, rounding: Rounding) -> int:
-    """Exact rounding of a rational to an integer."""
-    if rounding is Rounding.TRUNCATE:
-        return math.floor(x)  # floor, towards minus infinity
-    if rounding is Rounding.HALF_UP:
-        return math.floor(x + HALF)  # ties towards plus infinity
-    return round(x)  # Fraction.__round__ is round-half-even
 
 
 def ref_shift(v: int, s: int, rounding: Rounding) -> int:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from arcshade.model.algorithm import float_method
 from arcshade.model.config import ConfigError, Form, Method, PipelineConfig
+from arcshade.model.error_bound import direct_form_excess_rad, error_bound
 from arcshade.model.fixed import Scaled
 from arcshade.model.golden import golden
 from arcshade.model.recurrence import FixedOps, FloatOps, run_arcs
@@ -24,10 +25,31 @@ def test_outputs_are_in_range_and_deterministic(default_frame, cfg):
     assert a.saturated == 0
     fmt = cfg.formats.normal
     assert a.raw.min() >= fmt.min_int and a.raw.max() <= fmt.max_int
-    # unnormalised outputs stay near the unit sphere: the length error is
-    # second order in the angle errors plus rounding (a few 1e-4 here)
+    # unnormalised outputs stay near the unit sphere: by the triangle
+    # inequality | |N| - 1 | <= |N - A| + | |A| - 1 | for the float64
+    # algorithm's A, and |N - A| is within the derived quantisation bound
+    # (a chord, in radians), per triangle
+    algo = float_method(default_frame, cfg.method).values
+    chord = np.radians(error_bound(default_frame, cfg).quantisation_deg)
+    chord = chord[default_frame.raster.tri[a.interp.row]]
     length = np.linalg.norm(a.normals(cfg), axis=1)
-    assert np.abs(length - 1).max() < 2e-3
+    assert np.all(np.abs(length - 1) <= chord + np.abs(np.linalg.norm(algo, axis=1) - 1))
+
+
+def _within_the_derived_bound(frame, cfg):
+    """Every pixel's quantisation error within its triangle's derived bound;
+    for the direct form, with its excess over the triangle's longest span."""
+    gold = golden(frame, cfg)
+    err = angle_deg(gold.normals(cfg), float_method(frame, cfg.method).values)
+    eb = error_bound(frame, cfg)
+    bound = eb.quantisation_deg
+    if not eb.covers_form:
+        bound = bound + np.degrees(direct_form_excess_rad(np.radians(eb.psi_deg),
+                                                          eb.longest_span, cfg.formats))
+    bound = bound[frame.raster.tri[gold.interp.row]]
+    # 1e-9 deg: float64 rounding of the angles (test_error_bound.py)
+    assert np.all(err <= bound + 1e-9), (err.max(), bound.min())
+    return gold
 
 
 def _quantisation(frame, cfg):
@@ -75,21 +97,14 @@ def test_guard_bits_reduce_quantisation_error(default_frame):
     Method(form=Form.DIRECT), Method(lookahead=1), Method(lookahead=4),
     Method(mode="per-scanline"), Method(setup="corrected"),
 ])
-def test_every_method_runs_bit_true_and_close_to_its_float_twin(default_frame, method):
-    cfg = PipelineConfig(method=method)
-    err = _quantisation(default_frame, cfg)
-    # with 23 state fraction bits the hardware adds well under 0.1 degree
-    # everywhere on the sphere (the direct form loses most: its 2c ~ 2 - k
-    # keeps only the top bits of k)
-    assert err.max() < 0.1
+def test_every_method_is_within_the_derived_bound_of_its_float_twin(default_frame, method):
+    _within_the_derived_bound(default_frame, PipelineConfig(method=method))
 
 
 def test_random_triangles_do_not_saturate(cfg):
     rng = np.random.default_rng(7)
     frame = frame_of(random_triangles(rng, 300, 400, 300, half_angle_deg=20.0))
-    g = golden(frame, cfg)
-    assert g.saturated == 0
-    assert _quantisation(frame, cfg).max() < 0.5
+    assert _within_the_derived_bound(frame, cfg).saturated == 0
 
 
 @pytest.mark.parametrize("g", [0, 8])

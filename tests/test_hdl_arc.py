@@ -3,6 +3,8 @@ integers: chords, coefficients, the start series and the prologue chain."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from amaranth.hdl import Signal, signed, unsigned
@@ -15,6 +17,8 @@ from arcshade.model.recurrence import arc_prologue, phase_states
 
 from .conftest import random_cone_normals
 from .rtl_util import comb, evaluate
+
+pytestmark = pytest.mark.rtl
 
 CFGS = {
     "default": PipelineConfig(),
@@ -77,8 +81,22 @@ def test_arc_start_and_prologue_match_model(name):
     np.testing.assert_array_equal(got, want)
 
 
-def test_corrected_formula_is_exercised():
-    assert CFGS["corrected-direct-p4"].method.setup is SetupFormula.CORRECTED
+def test_the_corrected_polynomial_changes_the_coefficients_compared():
+    """On the arcs the comparison above draws, the corrected setup's ``k``
+    differs from formula (1)'s: the polynomial's logic is compared, not a
+    path that happens to give formula (1)'s words."""
+    cfg = CFGS["corrected-direct-p4"]
+    assert cfg.method.setup is SetupFormula.CORRECTED
+    fa = FixedArith(cfg)
+    rng = np.random.default_rng(len("corrected-direct-p4"))
+    nrm = random_cone_normals(rng, 60, 15.0)
+    na, nb = cfg.formats.state.quantise(nrm[:, 0]), cfg.formats.state.quantise(nrm[:, 1])
+    x = fa.chord_x(na, nb)
+    inv = Scaled.from_float(np.full(60, 0.1), cfg.formats.coef_bits)
+    paper = dataclasses.replace(cfg.method, setup=SetupFormula.PAPER)
+    k_c = fa.arc_coefficient(x, inv, cfg.method)
+    k_p = fa.arc_coefficient(x, inv, paper)
+    assert np.count_nonzero(k_c.mant != k_p.mant) > 50
 
 
 @pytest.mark.parametrize("lane_shape, factor_shape, form", [

@@ -11,7 +11,10 @@ from arcshade.hdl.divider import divmod_floor, divmod_unsigned
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from .conftest import rtl_examples
 from .rtl_util import evaluate
+
+pytestmark = pytest.mark.rtl
 
 
 def run(n_shape, d_bits, cases, floor):
@@ -38,7 +41,7 @@ def test_every_small_division_is_exact(n_shape, d_bits):
     assert got == [divmod(c["n"], c["d"]) for c in cases]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=rtl_examples(60), deadline=None)
 @given(st.lists(st.tuples(st.integers(-(1 << 39), (1 << 39) - 1), st.integers(1, (1 << 21) - 1)),
                 min_size=20, max_size=20),
        st.booleans())
@@ -54,7 +57,7 @@ def test_wide_floor_division_is_exact(pairs, small_divisors):
     assert run(signed(40), 21, cases, floor=True) == [divmod(n, d) for n, d in pairs]
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=rtl_examples(40), deadline=None)
 @given(st.lists(st.tuples(st.integers(0, (1 << 49) - 1), st.integers(1, (1 << 24) - 1)),
                 min_size=20, max_size=20))
 def test_wide_unsigned_division_is_exact(pairs):
@@ -63,7 +66,7 @@ def test_wide_unsigned_division_is_exact(pairs):
     assert run(unsigned(49), 24, cases, floor=False) == [divmod(n, d) for n, d in pairs]
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=rtl_examples(20), deadline=None)
 @given(st.lists(st.tuples(st.integers(0, (1 << 80) - 1), st.integers(1, (1 << 70) - 1)),
                 min_size=10, max_size=10))
 def test_division_wider_than_a_node_is_exact(pairs):

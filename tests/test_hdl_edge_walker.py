@@ -29,7 +29,10 @@ from arcshade.model.raster import first_row, rasterise
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from .conftest import rtl_examples
 from .rtl_util import evaluate
+
+pytestmark = pytest.mark.rtl
 
 CFG = PipelineConfig()
 #: rows walked per triangle: the walkers' carries over several rows
@@ -104,7 +107,7 @@ coordinate = st.integers(-LIMIT, LIMIT)
 anywhere = st.lists(st.tuples(coordinate, coordinate), min_size=3, max_size=3)
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=rtl_examples(6), deadline=None)
 @given(st.lists(anywhere, min_size=30, max_size=30))
 def test_walkers_give_the_raster_interval_anywhere(triangles):
     """Vertices anywhere in the coordinate range: quotients up to the edge
@@ -117,7 +120,7 @@ small = st.tuples(st.tuples(near, near), st.tuples(near, st.integers(-3, 3)),
                   st.tuples(near, near), st.booleans())
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=rtl_examples(6), deadline=None)
 @given(st.lists(small, min_size=30, max_size=30))
 def test_walkers_on_small_flat_and_nearly_flat_triangles(shapes):
     """Small triangles with a horizontal edge (a divisor of 1), edges a
@@ -177,7 +180,7 @@ def test_walker_next_is_the_division_of_the_next_numerator():
     assert evaluate(build, inputs, cases) == expected
 
 
-@settings(max_examples=4, deadline=None)
+@settings(max_examples=rtl_examples(4), deadline=None)
 @given(st.lists(anywhere, min_size=40, max_size=40))
 def test_the_setup_walks_the_rasters_directed_edges(triangles):
     """The setup's sorted vertices, winding flag and :func:`raster_reversed`

@@ -20,6 +20,8 @@ from arcshade.model.fixed import shift_round as model_shift_round
 
 from .rtl_util import evaluate
 
+pytestmark = pytest.mark.rtl
+
 
 def cases_with_ties(rng, count, width, max_shift):
     v = rng.integers(-(1 << (width - 1)), 1 << (width - 1), size=count)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import random
+import zlib
 
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ from arcshade.model.fixed import Scaled
 from arcshade.model.fixed import isqrt as model_isqrt
 
 from .rtl_util import comb, evaluate
+
+pytestmark = pytest.mark.rtl
 
 BITS = 18
 
@@ -50,7 +53,8 @@ def run_op(op_model, op_hdl, nargs, rng, count=300):
 @pytest.mark.parametrize("name", ["mul", "div", "recip", "sqrt", "one_minus_quarter",
                                   "minimum_one", "times_pow2"])
 def test_scaled_op_matches_model(name):
-    rng = np.random.default_rng(hash(name) % 1000)
+    # a seed of the name's bytes: str hashes change from process to process
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
     model = {
         "mul": lambda a, b: a.mul(b), "div": lambda a, b: a.div(b),
         "recip": lambda a: a.recip(), "sqrt": lambda a: a.sqrt(),

@@ -27,6 +27,10 @@ from arcshade.hdl.stages import (
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from .conftest import rtl_examples
+
+pytestmark = pytest.mark.rtl
+
 N_BITS, D_BITS = 24, 9
 
 
@@ -198,7 +202,7 @@ def test_stages_two_apart_share_their_multipliers():
     assert cut.multipliers == (CHAIN // 2, CHAIN)
 
 
-@settings(max_examples=15, deadline=None, database=None)
+@settings(max_examples=rtl_examples(15), deadline=None, database=None)
 @given(st.lists(st.integers(2, 7), min_size=3, max_size=24), st.booleans())
 def test_shared_multipliers_are_exact_for_any_spacing_of_valid_inputs(gaps, chain):
     """Whatever the gaps between valid inputs, from the interval up, each
@@ -209,7 +213,7 @@ def test_shared_multipliers_are_exact_for_any_spacing_of_valid_inputs(gaps, chai
     assert got == {t: reference(c[0], c[1:]) for t, c in cases.items()}
 
 
-@settings(max_examples=10, deadline=None, database=None)
+@settings(max_examples=rtl_examples(10), deadline=None, database=None)
 @given(st.lists(st.integers(3, 8), min_size=3, max_size=20))
 def test_three_stages_share_a_multiplier_at_interval_3(gaps):
     """At ``interval = 3`` a multiplier serves three stages, its operands
@@ -367,7 +371,7 @@ def mixed_block(m, x, factors, reg):
     return node(m, product_sum(m, b[:12].as_signed(), factors[2:]) + reg + c * factors[1])
 
 
-@settings(max_examples=40, deadline=None, database=None)
+@settings(max_examples=rtl_examples(40), deadline=None, database=None)
 @given(st.floats(4.0, 80.0), st.sampled_from([1, 2, 3]), st.sampled_from([math.inf, 1, 2, 3]))
 def test_the_probe_replays_the_cut_exactly(budget, interval, spread):
     """The depth of a cut, replayed from one build's record, is the depth

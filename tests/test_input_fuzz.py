@@ -172,7 +172,7 @@ def _run(*argv) -> tuple[int, str]:
     return code, err.getvalue()
 
 
-@settings(FUZZ, max_examples=40)
+@FUZZ
 @given(mutated(GOOD_TRIANGLES))
 def test_a_rejected_run_exits_2_with_one_line_and_no_outputs(tmp_path, doc):
     path = tmp_path / "fuzz.json"

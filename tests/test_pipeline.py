@@ -19,6 +19,8 @@ from arcshade.sim.cosim import compare, run_pysim
 from .conftest import random_cone_normals
 from .hard_cases import CONFIGS, stream
 
+pytestmark = pytest.mark.rtl
+
 
 def check(cfg, scene, tmp_path, ready=1.0):
     sb = cfg.formats.subpixel_bits

@@ -33,7 +33,7 @@ from hypothesis import strategies as st
 SUB = 4
 ONE = 1 << SUB
 HALF = ONE // 2
-SETTINGS = settings(max_examples=100, deadline=None, database=None)
+SETTINGS = settings(deadline=None, database=None)
 
 
 # --------------------------------------------------------------------------
@@ -191,7 +191,7 @@ def test_matches_brute_force_reference(tris):
 
 
 @pytest.mark.parametrize("sub", [1, 2, 3, 5, 8])
-@settings(max_examples=30, deadline=None, database=None)
+@settings(deadline=None, database=None)
 @given(data=st.data())
 def test_matches_brute_force_other_subpixel_bits(sub, data):
     tris = data.draw(triangle_list(width=9, height=7, sub=sub))

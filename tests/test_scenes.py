@@ -70,8 +70,35 @@ def test_every_example_scene_runs(path, tmp_path):
     rep = json.loads((out / "report.json").read_text())
     assert rep["front_end"]["kept"] + rep["subdivision"]["added"] == rep["triangles"] > 0
     assert 0 < rep["pixels_visible"] <= rep["pixels"]
-    for f in ("shaded.png", "reference.png", "error.png", "pixels.npz"):
-        assert (out / f).stat().st_size > 0
+    assert rep["saturated_outputs"] == 0
+    from PIL import Image
+
+    size = (rep["scene"]["width"], rep["scene"]["height"])
+    for f in ("shaded.png", "reference.png"):
+        with Image.open(out / f) as im:
+            assert im.size == size, f
+    with np.load(out / "pixels.npz") as z:
+        assert z["raw"].shape[0] == rep["pixels"]
+        assert np.count_nonzero(z["visible"]) == rep["pixels_visible"]
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_every_example_scene_is_within_the_derived_bound(path):
+    """Each example's quantisation and approximation errors, per triangle
+    (after subdivision), within :func:`~arcshade.model.error_bound.error_bound`."""
+    from arcshade.model.config import PipelineConfig
+    from arcshade.model.error_bound import error_bound
+    from arcshade.sim.run import Progress, simulate
+
+    scene, _ = screen_triangles(load_scene(path))
+    res = simulate(scene, PipelineConfig(), Progress(quiet=True))
+    bound = error_bound(res.frame, res.cfg)
+    tri = res.frame.raster.tri[res.gold.interp.row]
+    for part, b in (("quantisation", bound.quantisation_deg),
+                    ("approximation", bound.approximation_deg)):
+        err = res.budget.errors[part]
+        # 1e-9 deg: float64 rounding of the angles (test_error_bound.py)
+        assert np.all(err <= b[tri] + 1e-9), (part, err.max(), b.max())
 
 
 def _two_squares(near_first: bool):
@@ -245,7 +272,19 @@ def test_scene_pipeline_section_is_used_unless_config_is_given(tmp_path):
         "per-scanline"
 
 
-def test_frame_of_a_scene_is_the_frame_of_its_stream():
+def test_a_scene_runs_as_the_frame_of_its_stream(tmp_path):
+    """``arcshade run`` on a scene file: its pixel dump is, integer for
+    integer, the golden model on the frame of the scene's screen triangles
+    (the front end adds nothing between the two)."""
+    from arcshade.model.config import PipelineConfig
+
     tris, _ = screen_triangles(load_scene(Path("scenes/normals.toml")))
     f = Frame.build(tris.quantised_verts(4), tris.normals, tris.width, tris.height, 4)
-    assert f.triangles == len(tris.verts)
+    gold = golden(f, PipelineConfig())
+    out = tmp_path / "o"
+    assert main(["run", "scenes/normals.toml", "--out", str(out), "-q"]) == 0
+    with np.load(out / "pixels.npz") as z:
+        np.testing.assert_array_equal(z["tri"], f.raster.tri[gold.interp.row])
+        np.testing.assert_array_equal(z["x"], gold.interp.x)
+        np.testing.assert_array_equal(z["y"], f.raster.y[gold.interp.row])
+        np.testing.assert_array_equal(z["raw"], gold.raw)

@@ -21,6 +21,8 @@ from arcshade.sim.stimulus import expected_pixels, triangle_records
 
 from .hard_cases import CONFIGS, stream, toml_of
 
+pytestmark = pytest.mark.rtl
+
 needs_icarus = pytest.mark.skipif(shutil.which("iverilog") is None,
                                   reason="iverilog not installed")
 needs_verilator = pytest.mark.skipif(shutil.which("verilator") is None,

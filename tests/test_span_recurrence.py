@@ -13,6 +13,8 @@ from arcshade.sim.stimulus import expected_pixels, span_starts
 
 from .conftest import frame_of, random_triangles
 
+pytestmark = pytest.mark.rtl
+
 
 def small_frame(seed=3, count=6, width=48, max_size=30):
     rng = np.random.default_rng(seed)

@@ -23,6 +23,8 @@ from arcshade.model.config import ConfigError, PipelineConfig
 from .hard_cases import CONFIGS
 from .rtl_util import run_clocked
 
+pytestmark = pytest.mark.rtl
+
 
 class ReferenceQueue:
     """Entries readable ``delay`` cycles after the cycle they were written

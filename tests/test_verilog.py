@@ -3,11 +3,16 @@ lints it with the documented waivers only, and Icarus compiles it."""
 
 from __future__ import annotations
 
+import re
 import shutil
+import subprocess
+from pathlib import Path
 
 import pytest
 from arcshade.sim.cli import main
 from arcshade.sim.verilog import LINT_WAIVERS, TOP, compile_icarus, lint
+
+pytestmark = pytest.mark.rtl
 
 NARROW = """
 [formats]
@@ -42,9 +47,16 @@ def test_verilog_names_the_top_and_its_streams(verilog_file):
 
 @pytest.mark.skipif(shutil.which("verilator") is None, reason="verilator not installed")
 def test_verilator_lint_passes_with_the_documented_waivers(verilog_file):
+    """Clean with the waivers; without them, every waived warning occurs
+    (none is waived for nothing); and docs/rtl.md lists exactly these."""
     r = lint(verilog_file)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert set(LINT_WAIVERS) == {"WIDTH", "UNUSEDSIGNAL", "CASEINCOMPLETE", "DECLFILENAME"}
+    bare = subprocess.run(["verilator", "--lint-only", "-Wall", "--top-module", TOP,
+                           str(verilog_file)], capture_output=True, text=True)
+    raised = set(re.findall(r"%Warning-([A-Z]+)", bare.stdout + bare.stderr))
+    assert set(LINT_WAIVERS) <= raised, raised
+    docs = (Path(__file__).parent.parent / "docs" / "rtl.md").read_text()
+    assert set(re.findall(r"^\| `-Wno-([A-Z]+)` \|", docs, re.M)) == set(LINT_WAIVERS)
 
 
 @pytest.mark.skipif(shutil.which("iverilog") is None, reason="iverilog not installed")
