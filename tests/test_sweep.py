@@ -154,6 +154,9 @@ def test_cells_add_the_whole_pipelines_word_level_count(small_grid, tmp_path, mo
         seen.append((cfg.method.mode.value, block))
         return {"cells": 1000 + len(seen), "mul": 7, "by_type": {}}
 
+    # a cache of its own: the fake counts must neither come from nor land in
+    # a real one (a cached point would skip the counting altogether)
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(synth, "word_cells", fake)
     monkeypatch.setattr(synth, "multiplier_demand",
                         lambda cfg, width, height, block="pipeline", say=None: 200 + len(seen))
