@@ -11,6 +11,7 @@ partial output, and exits with 128 plus the signal's number.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -110,6 +111,13 @@ def _parser() -> argparse.ArgumentParser:
                     "ABC, several times faster on a whole pipeline")
     sy.add_argument("--router", choices=("router1", "router2"), default="router1",
                     help="nextpnr's router: router1 (default) or router2")
+    sy.add_argument("--tools", choices=("auto", "native", "yowasp"), default="auto",
+                    help="yosys and nextpnr-ecp5 from the PATH where they are there, else "
+                    "the yowasp packages of this Python environment (auto, default); or "
+                    "only one of the two")
+    sy.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                    help="threads of a native nextpnr-ecp5 (default: the machine's cores; "
+                    "the yowasp build runs one)")
     sy.add_argument("-q", "--quiet", action="store_true", help="no progress")
 
     sw = sub.add_parser("sweep", help="what each accuracy knob costs: errors, cycles (and "
@@ -290,7 +298,7 @@ def _cmd_synth(args) -> int:
     try:
         rec = synthesise(cfg, args.width, args.height, block=args.block, speed=args.speed,
                          fit_check=not args.no_fit_check, mapper=args.mapper, router=args.router,
-                         progress=say)
+                         tools=args.tools, threads=args.threads, progress=say)
     except SynthError as e:
         print(f"arcshade: synthesis failed: {e}", file=sys.stderr)
         return 1

@@ -10,10 +10,13 @@ Results are cached by configuration, screen, block, speed grade and flow.
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 import shutil
 import subprocess
+import sys
+import sysconfig
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,11 +69,82 @@ class DoesNotFit(InputError):
     block RAM), which would run for hours and then fail to place."""
 
 
-def _tool(name: str) -> list[str]:
-    exe = shutil.which(f"yowasp-{name}")
-    if exe is None:
-        raise SynthError(f"yowasp-{name} is not installed (pip install 'arcshade[synth]')")
-    return [exe]
+#: where the flow's tools come from: ``auto`` takes each from the PATH when
+#: it is there (a native build, multi-threaded) and else from the yowasp
+#: package of the running Python environment; ``native`` and ``yowasp``
+#: insist on one
+TOOL_SOURCES = ("auto", "native", "yowasp")
+#: the flow's tools, and the option each prints its version with
+TOOLS = {"yosys": "-V", "nextpnr-ecp5": "--version"}
+#: nextpnr's placement seed, recorded with every result
+NEXTPNR_SEED = 1
+
+
+@dataclass(frozen=True)
+class Tool:
+    """An EDA tool as the flow runs it.
+
+    name : ``yosys`` or ``nextpnr-ecp5``; argv : the command that starts it;
+    source : ``native`` (found on the PATH) or ``yowasp`` (the WebAssembly
+    build of this Python environment, one thread); version : the first line
+    it prints of its version
+    """
+
+    name: str
+    argv: tuple[str, ...]
+    source: str
+    version: str
+
+    def record(self) -> dict:
+        return {"command": " ".join(self.argv), "source": self.source, "version": self.version}
+
+
+def _yowasp_exe(name: str) -> str | None:
+    """The yowasp script of the running interpreter's environment (found
+    whether or not a virtual environment is activated), else the PATH's."""
+    scripts = Path(sysconfig.get_path("scripts"))
+    for exe in (scripts / f"yowasp-{name}", Path(sys.executable).parent / f"yowasp-{name}"):
+        if exe.is_file():
+            return str(exe)
+    return shutil.which(f"yowasp-{name}")
+
+
+@functools.cache
+def find_tool(name: str, source: str = "auto") -> Tool:
+    """The tool ``name`` (a key of :data:`TOOLS`) from ``source`` (one of
+    :data:`TOOL_SOURCES`), with its version; :class:`SynthError` naming how
+    to install it when it is not there."""
+    if source not in TOOL_SOURCES:
+        raise InputError(f"--tools: {source!r} is not one of {', '.join(TOOL_SOURCES)}")
+    native = shutil.which(name) if source in ("auto", "native") else None
+    if native is not None:
+        argv, found = (native,), "native"
+    elif source == "native":
+        raise SynthError(f"{name} is not on the PATH (--tools native); --tools auto or "
+                         "yowasp runs the yowasp build of this Python environment")
+    else:
+        exe = _yowasp_exe(name)
+        if exe is None:
+            raise SynthError(f"neither {name} nor yowasp-{name} is installed "
+                             f"(pip install 'arcshade[synth]')")
+        argv, found = (exe,), "yowasp"
+    try:
+        r = subprocess.run([*argv, TOOLS[name]], capture_output=True, text=True, timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise SynthError(f"{argv[0]} does not start: {e}") from None
+    lines = (r.stdout + r.stderr).strip().splitlines()
+    if r.returncode != 0 or not lines:
+        raise SynthError(f"{argv[0]} {TOOLS[name]} failed (exit status {r.returncode})")
+    return Tool(name, argv, found, lines[0].strip())
+
+
+def _tool(name: str, source: str = "auto", threads: int = 1) -> list[str]:
+    """The command line that starts ``name``; a native nextpnr with
+    ``threads`` threads for its multi-threaded passes (placement)."""
+    t = find_tool(name, source)
+    extra = ["--threads", str(threads)] if t.source == "native" and name == "nextpnr-ecp5" \
+        and threads > 1 else []
+    return [*t.argv, *extra]
 
 
 def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
@@ -269,7 +343,7 @@ def _critical_path(report: dict) -> dict:
     }
 
 
-def _yosys(verilog: Path, top: str, work: Path, abc9: bool, say=None) -> None:
+def _yosys(verilog: Path, top: str, work: Path, abc9: bool, say=None, tools: str = "auto") -> None:
     if abc9:
         synth = f"synth_ecp5 -top {top} -json {top}.json"
     else:  # synth_ecp5's own script, with classic ABC in place of its ABC9 LUT mapping
@@ -277,7 +351,7 @@ def _yosys(verilog: Path, top: str, work: Path, abc9: bool, say=None) -> None:
                  "techmap -map +/lattice/latches_map.v; abc -lut 4; clean; "
                  f"synth_ecp5 -top {top} -json {top}.json -run map_cells:")
     script = f"read_verilog {verilog.name}; {synth}; tee -q -o {top}.stat.json stat -json"
-    _run(_tool("yosys") + ["-p", script], work, work / f"{top}.yosys.log", "yosys", say)
+    _run(_tool("yosys", tools) + ["-p", script], work, work / f"{top}.yosys.log", "yosys", say)
 
 
 def logic_cells(cells: dict) -> int:
@@ -315,7 +389,7 @@ def _over(cells: dict) -> list[str]:
 
 
 def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str = "abc9",
-             router: str = "router1") -> None:
+             router: str = "router1", tools: str = "auto", threads: int = 1) -> None:
     """yosys and nextpnr on one Verilog file, in ``work``: leaves
     ``TOP.stat.json``, ``TOP.report.json`` and ``TOP.flow.json`` there.
     When the mapped design needs more logic cells, multipliers or block
@@ -327,14 +401,14 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
     say(f"yosys synth_ecp5 {top}" + (" (classic ABC)" if mapper == "abc" else ""))
     if mapper == "abc9":
         try:
-            _yosys(verilog, top, work, abc9=True, say=say)
+            _yosys(verilog, top, work, abc9=True, say=say, tools=tools)
         except SynthError:
             # ABC9 fails on some large netlists without a message; the classic
             # ABC mapping is the flow's fallback, and the record says so
             say(f"yosys synth_ecp5 {top}: ABC9 failed, mapping with ABC")
             mapper = "abc"
     if mapper == "abc":
-        _yosys(verilog, top, work, abc9=False, say=say)
+        _yosys(verilog, top, work, abc9=False, say=say, tools=tools)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
     cells = _cells(json.loads((work / f"{top}.stat.json").read_text()))
     if over_device(cells):
@@ -344,10 +418,10 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
         return
     t = time.perf_counter()
     say(f"nextpnr-ecp5 {top} (speed grade {speed}, {router})")
-    _run(_tool("nextpnr-ecp5") + [
+    _run(_tool("nextpnr-ecp5", tools, threads) + [
         DEVICE["nextpnr"], "--package", DEVICE["package"], "--speed", str(speed),
         "--json", f"{top}.json", "--freq", str(TARGET_MHZ), "--timing-allow-fail",
-        "--seed", "1", "--router", router, "--report", f"{top}.report.json",
+        "--seed", str(NEXTPNR_SEED), "--router", router, "--report", f"{top}.report.json",
     ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5", say)
     seconds["nextpnr"] = round(time.perf_counter() - t, 1)
     (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))
@@ -384,7 +458,8 @@ def _verilog_of(component, name: str) -> str:
 
 def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pipeline",
                speed: int = 6, fit_check: bool = True, mapper: str = "abc9",
-               router: str = "router1", progress=None) -> dict:
+               router: str = "router1", tools: str = "auto", threads: int = 1,
+               progress=None) -> dict:
     """Area and fmax of ``block`` in ``cfg`` (cached); the ``synth.json`` record.
 
     With ``fit_check``, first :func:`multiplier_demand`: a block whose count
@@ -393,7 +468,10 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
     device's (:func:`over_device`) raises it after yosys, without nextpnr,
     ``fit_check`` or not: the logic count is a lower bound. ``mapper`` is
     yosys's LUT mapper (:data:`MAPPERS`), ``router`` nextpnr's router
-    (:data:`ROUTERS`)."""
+    (:data:`ROUTERS`), ``tools`` where the tools come from
+    (:data:`TOOL_SOURCES`), ``threads`` a native nextpnr's threads. Results
+    are cached by the tools' versions as well: the same design moves with
+    them. The record names the tools, their versions and nextpnr's seed."""
     if speed not in SPEEDS:
         raise InputError(f"--speed: {speed} is not one of {', '.join(map(str, SPEEDS))}")
     if block not in BLOCKS:
@@ -402,6 +480,10 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         raise InputError(f"--mapper: {mapper!r} is not one of {', '.join(MAPPERS)}")
     if router not in ROUTERS:
         raise InputError(f"--router: {router!r} is not one of {', '.join(ROUTERS)}")
+    if threads < 1:
+        raise InputError(f"--threads: {threads} must be at least 1")
+    found = {name: find_tool(name, tools) for name in TOOLS}
+    versions = {name: t.version for name, t in found.items()}
 
     def say(text):
         if progress is not None:
@@ -413,13 +495,13 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
 
         (d / "probe.v").write_text(verilog.convert(MultiplierProbe(18), name="probe",
                                                    emit_src=False))
-        run_flow(d / "probe.v", "probe", speed, d, say, mapper, router)
+        run_flow(d / "probe.v", "probe", speed, d, say, mapper, router, tools, threads)
 
     def design_dir(d: Path):
         say(f"generating Verilog for the {block} block")
         component = block_component(cfg, width, height, block)
         (d / "design.v").write_text(_verilog_of(component, "design"))
-        run_flow(d / "design.v", "design", speed, d, say, mapper, router)
+        run_flow(d / "design.v", "design", speed, d, say, mapper, router, tools, threads)
 
     demand = multiplier_demand(cfg, width, height, block, say)
     if fit_check and demand > DEVICE_MULTIPLIERS:
@@ -429,12 +511,14 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
     chosen = {**({} if mapper == "abc9" else {"mapper": mapper}),
               **({} if router == "router1" else {"router": router})}
     probe = read_flow(cached_dir("synth", config_key(
-        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION, **chosen),
+        None, None, None, probe="mult18", speed=speed, flow=FLOW_VERSION, tools=versions,
+        **chosen),
         probe_dir), "probe")
     if probe.over_capacity:
         raise SynthError("the multiplier probe exceeds the device's logic")
     design = read_flow(cached_dir("synth", config_key(
-        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION, **chosen),
+        cfg, width, height, block=block, speed=speed, flow=FLOW_VERSION, tools=versions,
+        **chosen),
         design_dir), "design")
     if design.over_capacity:
         raise DoesNotFit(_over_capacity(block, design))
@@ -454,6 +538,9 @@ def synthesise(cfg: PipelineConfig, width: int, height: int, *, block: str = "pi
         "utilisation": design["utilisation"],
         "mapper": design["mapper"],
         "router": router,
+        "tools": {name: t.record() for name, t in found.items()},
+        "nextpnr_seed": NEXTPNR_SEED,
+        "threads": threads if found["nextpnr-ecp5"].source == "native" else 1,
         "tool_seconds": {"design": design["seconds"], "probe": probe["seconds"]},
         "config": cfg.to_dict(),
     }
@@ -491,6 +578,11 @@ def summary_lines(rec: dict) -> list[str]:
                      f"{cp['from']} -> {cp['to']}")
         if cp.get("through"):
             lines.append("  through " + " -> ".join(cp["through"]))
+    tools = rec.get("tools") or {}
+    if tools:
+        lines.append("tools: " + "; ".join(f"{t['version']} ({t['source']})"
+                                            for t in tools.values())
+                     + f"; nextpnr seed {rec['nextpnr_seed']}")
     return lines
 
 

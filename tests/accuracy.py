@@ -1,6 +1,7 @@
 """The measured accuracy that ``test_accuracy.py`` holds the model to.
 
-For each of the five test configurations (:data:`tests.hard_cases.CONFIGS`),
+For each of the five test configurations (:data:`tests.hard_cases.CONFIGS`)
+and the classic Phong baseline (:data:`RECORDED`),
 on the default scene and on each triangle of the hard-case stream (the
 catalogue at 4096 pixels, long spans included), the largest and the mean
 per-pixel error of each term of the budget, in degrees.
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from arcshade.model.budget import error_budget
+from arcshade.model.config import PipelineConfig
 from arcshade.model.error_bound import error_bound
 from arcshade.model.golden import golden
 from arcshade.model.hard_cases import catalogue
@@ -31,7 +33,7 @@ from arcshade.model.scenes import ScreenTriangles
 from .conftest import frame_of
 from .hard_cases import CONFIGS, hard_cases
 
-__all__ = ["MARGIN", "RECORD", "TERMS", "dumps", "load", "measure", "record"]
+__all__ = ["MARGIN", "RECORD", "RECORDED", "TERMS", "dumps", "load", "measure", "record"]
 
 #: the budget's terms held to the record: the two parts and the three
 #: components of the approximation
@@ -49,6 +51,13 @@ MARGIN = 0.02
 RECORD = Path(__file__).with_name("accuracy.json")
 
 HARD_WIDTH = 4096
+
+#: the configurations recorded: the RTL tests' five and the classic Phong
+#: baseline (linear normals, normalised per pixel), whose only error
+#: against classic Phong is its quantisation
+RECORDED = {**{name: cfg for name, (cfg, _) in CONFIGS.items()},
+            "phong": PipelineConfig().replace(method={"mode": "per-scanline",
+                                                      "interpolation": "phong"})}
 
 
 def hard_case_names() -> list[str]:
@@ -81,7 +90,7 @@ def measure(name: str) -> dict:
     "approximation": deg, "covers_form": bool, "psi_deg": deg,
     "longest_span": pixels}}``.
     """
-    cfg = CONFIGS[name][0]
+    cfg = RECORDED[name]
     out, bounds = {}, {}
     for scene_name, scene in scenes().items():
         frame = frame_of(scene, cfg.formats.subpixel_bits)
@@ -110,7 +119,7 @@ def record() -> dict:
     """Every configuration's figures, without the bounds (which
     ``error_bound`` computes anew), as ``accuracy.json`` holds them."""
     rec = {}
-    for name in CONFIGS:
+    for name in RECORDED:
         m = measure(name)
         m.pop("bound")
         rec[name] = m

@@ -15,11 +15,13 @@ configurations, on the default scene and on each hard case:
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from arcshade.model.error_bound import direct_form_excess_rad
 
-from .accuracy import MARGIN, TERMS, hard_case_names, load, measure
+from .accuracy import MARGIN, RECORDED, TERMS, hard_case_names, load, measure
 from .hard_cases import CONFIGS
 
 #: absolute floor, degrees: terms that are zero or at float64 rounding
@@ -28,9 +30,14 @@ from .hard_cases import CONFIGS
 FLOOR_DEG = 1e-9
 
 
-@pytest.fixture(scope="module", params=sorted(CONFIGS))
+@pytest.fixture(scope="module", params=sorted(RECORDED))
 def measured(request):
-    return request.param, measure(request.param)
+    return request.param, measured_once(request.param)
+
+
+@functools.cache
+def measured_once(name):
+    return measure(name)
 
 
 @pytest.fixture(scope="module")
@@ -63,14 +70,17 @@ def test_the_record_holds_every_term_somewhere(recorded):
         for term in TERMS:
             if name.startswith("per-scanline") and term == "increment":
                 continue  # per scanline, each row's own increment: none to measure
+            if name == "phong" and term in ("increment", "setup_formula", "start_step"):
+                continue  # straight lines: no increment, setup formula or start series
             assert max(c[term]["max"] for c in cases.values()) > 1e-6, (name, term)
 
 
-def test_each_hard_case_is_within_its_derived_bound(measured):
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_each_hard_case_is_within_its_derived_bound(name):
     """Per part: the quantisation bound is derived for the difference form;
     the direct form adds :func:`direct_form_excess_rad` over the case's
     longest span at the angle of its vertex normals."""
-    name, got = measured
+    got = measured_once(name)
     cfg = CONFIGS[name][0]
     for case, b in got["bound"].items():
         q_bound = b["quantisation"]

@@ -169,7 +169,12 @@ def test_runs_of_the_baselines_report_their_errors(tmp_path):
     arc, phong, gouraud = reports["arc"], reports["phong"], reports["gouraud"]
     assert phong["effects"]["lanes"] == 3 and gouraud["effects"]["lane_names"] == ["I"]
     assert "total" in phong["error"] and "total" not in gouraud["error"]
-    assert phong["error"]["vs_phong"]["max_deg"] < 0.01  # the same method, quantised
+    # the same method, quantised: the float64 baseline is classic Phong to
+    # 1e-9 deg (test_linear_stepping_is_barycentric_interpolation), so its
+    # error against classic Phong is its quantisation error (which the
+    # accuracy record holds, tests/accuracy.json "phong")
+    assert phong["error"]["vs_phong"]["max_deg"] == pytest.approx(
+        phong["error"]["quantisation"]["max_deg"], abs=1e-9)
     assert gouraud["error"]["intensity_lsb"]["max"] > arc["error"]["intensity_lsb"]["max"]
     plan = rsqrt_plan(15, 23)
     assert phong["cycles"]["total"] - arc["cycles"]["total"] == plan.stages

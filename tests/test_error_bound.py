@@ -125,14 +125,23 @@ def test_error_within_the_derived_bound(scene, name):
     assert np.all(total <= bound.total_deg + 1e-9)
 
 
+#: the best measured / bound ratio of any triangle of the default scene, per
+#: part, as measured (quantisation 0.148, approximation 0.228, total 0.156),
+#: less a fifth: a bound loosened by a quarter on its tightest triangle fails
+NOT_VACUOUS = {"quantisation": 0.12, "approximation": 0.18, "total": 0.125}
+
+
 def test_the_bound_is_not_vacuous_on_the_default_scene(default_frame, cfg):
-    """Where it is tested, the bound is within a small factor of the truth."""
+    """Where it is tested, each part of the bound is within a known factor
+    of the truth on some triangle, and small enough to mean something."""
     gold = golden(default_frame, cfg)
     budget = error_budget(default_frame, cfg, gold)
     bound = error_bound(default_frame, cfg)
-    total = _per_triangle_max(default_frame, budget.errors["total"], gold.interp.row)
-    assert np.all(total <= bound.total_deg)
-    assert total.max() / bound.total_deg.max() > 0.1
+    for part, floor in NOT_VACUOUS.items():
+        got = _per_triangle_max(default_frame, budget.errors[part], gold.interp.row)
+        b = getattr(bound, f"{part}_deg")
+        assert np.all(got <= b + 1e-9), part
+        assert (got / b).max() >= floor, (part, (got / b).max())
     # a fraction of a degree: meaningful for 8-bit shading
     assert bound.total_deg.max() < 0.25
 
