@@ -165,7 +165,9 @@ def recurrence_rounding_bound(t, formats: Formats, lookahead: int):
     formats : word lengths; lookahead : phases ``p``
     Returns : ndarray float64
 
-    A rounding error in ``D`` at step ``s`` reaches ``N(t)`` with gain
+    ``N(0)`` and ``N(1) = N(0) + D(1)`` are the start words themselves (their
+    own errors are the start's), so ``N(t)`` has ``t - 1`` roundings of the
+    loop. A rounding error in ``D`` at step ``s`` reaches ``N(t)`` with gain
     ``sin((t-s) phi) / sin(phi) <= t - s``; one in ``N`` with gain at most
     ``1 / cos(phi / 2)``, below ``1.01`` for every step angle the pipeline
     takes. The first ``2p`` values come from the one-step loop; each phase
@@ -178,12 +180,12 @@ def recurrence_rounding_bound(t, formats: Formats, lookahead: int):
     ud = u * 2.0 ** -formats.diff_guard_bits
     p = float(lookahead)
 
-    def one_step(n):  # n steps of the one-step loop
+    def one_step(n):  # n roundings of the one-step loop
         return r * ud * n * (n + 1) / 2 + 1.01 * r * u * n
 
-    pro = one_step(np.minimum(t, 2 * p - 1))
+    pro = one_step(np.maximum(np.minimum(t, 2 * p - 1) - 1, 0.0))
     s = np.maximum(np.ceil((t - (2 * p - 1)) / p), 0.0)  # phase steps
-    phase = one_step(s) + one_step(2 * p - 1) * (1 + 2 * s)
+    phase = one_step(s) + one_step(2 * p - 2) * (1 + 2 * s)
     return np.where(t < 2 * p, pro, phase)
 
 

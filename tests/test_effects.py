@@ -60,6 +60,23 @@ def test_each_example_scene_calls_for_its_lanes_and_units(name):
         assert full.units == ["ambient", "diffuse", "specular"]
 
 
+@pytest.mark.parametrize("lights, lanes", [(1, LaneMode.DOTS), (2, LaneMode.DOTS),
+                                            (3, LaneMode.NORMAL), (4, LaneMode.NORMAL)])
+def test_dot_lanes_only_where_they_are_fewer_than_three(lights, lanes):
+    """Diffuse light from ``lights`` sources reads that many vectors: one
+    or two dot-product lanes, and from three on the normal's three
+    components (as many lanes or fewer, and the dot products per pixel)."""
+    from arcshade.model.scene_file import Material
+    from arcshade.model.scenes import ScreenTriangles
+
+    dirs = np.array([[0, 0, 1], [0.6, 0, 0.8], [0, 0.6, 0.8], [-0.6, 0, 0.8]])[:lights]
+    scene = ScreenTriangles(8, 8, np.zeros((1, 3, 2)), np.tile([0.0, 0.0, 1.0], (1, 3, 1)),
+                            lights=dirs, intensities=np.ones(lights), material=Material())
+    fx = scene_effects(scene)
+    assert fx.lanes is lanes
+    assert fx.lane_count == (lights if lanes is LaneMode.DOTS else 3)
+
+
 # --------------------------------------------------------------------------
 # the elaborated design
 

@@ -15,15 +15,17 @@ import pytest
 from arcshade.model.budget import error_budget
 from arcshade.model.config import Form, PipelineConfig
 from arcshade.model.error_bound import (
+    ENDPOINT_GAIN,
     arc_quantisation_bound,
     direct_form_excess_rad,
     error_bound,
     recurrence_rounding_bound,
     span_sweep,
 )
-from arcshade.model.fixed import Scaled
+from arcshade.model.fixed import Rounding, Scaled
 from arcshade.model.golden import golden
 from arcshade.model.recurrence import FixedOps, run_arcs
+from arcshade.model.reference import slerp
 from arcshade.model.scenes import ScreenTriangles
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
@@ -146,6 +148,35 @@ def test_the_bound_is_not_vacuous_on_the_default_scene(default_frame, cfg):
     assert bound.total_deg.max() < 0.25
 
 
+@given(st.floats(1e-3, np.pi / 2), st.floats(0, 2 * np.pi), st.floats(0, 2 * np.pi),
+       st.floats(1e-7, 1e-3), st.booleans())
+def test_the_endpoint_gain_covers_how_far_slerp_moves_with_its_ends(theta, ta, tb, e, both):
+    """:data:`ENDPOINT_GAIN` carries an edge's error into its spans: moving a
+    span's end normals by up to ``e`` (a chord) moves its slerp by at most
+    ``e`` per end it is weighted to (slerp is 1-Lipschitz in each end, and
+    the weights of the two ends add up to at most ``1 / cos(theta / 2)``);
+    at the span's ends the move is the end's own, so the gain is at least
+    one. The constant increment of ``per-triangle`` mode may add one more
+    through the direction towards the far end (not modelled here)."""
+    a = np.array([[1.0, 0.0, 0.0]])
+    b = np.array([[np.cos(theta), np.sin(theta), 0.0]])
+
+    def moved(v, t):  # v moved by the chord e in a direction t around it
+        u = np.cross(v, [[0.0, 0.0, 1.0]])
+        u = u / np.linalg.norm(u)
+        d = np.cos(t) * u + np.sin(t) * np.array([[0.0, 0.0, 1.0]])
+        w = v + np.tan(2 * np.arcsin(e / 2)) * d
+        return w / np.linalg.norm(w)
+
+    a2, b2 = moved(a, ta), (moved(b, tb) if both else b)
+    w = np.linspace(0.0, 1.0, 33)
+    ones = np.ones((w.size, 1))
+    move = np.linalg.norm(slerp(a2 * ones, b2 * ones, w) - slerp(a * ones, b * ones, w), axis=1)
+    # 1e-12: float64 rounding of unit vectors, far below e
+    assert move.max() <= ENDPOINT_GAIN * e + 1e-12
+    assert move[0] == pytest.approx(np.linalg.norm(a2 - a), rel=1e-6, abs=1e-13)  # gain >= 1
+
+
 # --------------------------------------------------------------------------
 # the recurrence alone, over the longest spans
 
@@ -186,6 +217,39 @@ def test_recurrence_stays_on_the_unit_sphere(psi, n, lookahead, name):
     limit = (np.sqrt(3) * recurrence_rounding_bound(t, f, lookahead)
              + np.sqrt(3) * u * (1 + t) + 2.0 ** (2 - f.coef_bits))
     assert np.all(length_error <= limit)
+
+
+@given(st.integers(1, 12), st.sampled_from(list(Rounding)), st.integers(0, 2**32 - 1))
+def test_the_recurrence_rounds_within_its_bound_step_by_step(steps, rounding, seed):
+    """:func:`recurrence_rounding_bound` against the one-step fixed-point
+    loop and the same loop in exact rational arithmetic, from the same start
+    words and the same ``k``: each value's error within the bound, per
+    component. A truncating loop errs by up to a whole LSB a rounding
+    (``r = 1``), a rounding one by half."""
+    from fractions import Fraction
+
+    f = PipelineConfig().replace(formats={"rounding": rounding.value}).formats
+    rng = np.random.default_rng(seed)
+    count = 16
+    fs = f.state_frac
+    n0 = rng.integers(-(1 << fs), 1 << fs, size=(count, 3))
+    d1 = rng.integers(-(1 << (fs - 6)), 1 << (fs - 6), size=(count, 3))
+    k = Scaled.from_float(10.0 ** rng.uniform(-7, -1, size=count), f.coef_bits)
+    n = steps + 2
+    ops = FixedOps(fs, rounding, f.diff_guard_bits)
+    got = run_arcs(np.full(count, n), n0, d1, Form.DIFFERENCE, k, k, 1, ops).reshape(count, n, 3)
+    bound = recurrence_rounding_bound(np.arange(n), f, 1) * 2.0**fs  # in state LSBs
+    for a in range(count):
+        kk = Fraction(int(k.mant[a])) * Fraction(2) ** int(k.exp[a])
+        val = [[Fraction(int(c)) for c in n0[a]]]
+        dd = [Fraction(int(c)) for c in d1[a]]
+        val.append([x + y for x, y in zip(val[0], dd, strict=True)])
+        for _ in range(2, n):  # the same recurrence, one step at a time, exactly
+            dd = [y - kk * x for x, y in zip(val[-1], dd, strict=True)]
+            val.append([x + y for x, y in zip(val[-1], dd, strict=True)])
+        err = np.abs(got[a] - np.array([[float(c) for c in v] for v in val]))
+        # 1e-6 LSB: the float conversion of exact values near 2**24 LSBs
+        assert np.all(err.max(axis=1) <= bound + 1e-6), (err.max(axis=1), bound)
 
 
 # --------------------------------------------------------------------------

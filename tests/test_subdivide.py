@@ -98,3 +98,22 @@ def test_subdivision_cuts_the_error_of_a_low_poly_mesh(tmp_path):
     # the parts' setup overlaps the pixels of the triangles before them: a
     # pixel-bound stream pays for subdivision only where setup is exposed
     assert errs[0][1] <= errs[1][1] <= errs[2][1]
+
+
+@pytest.mark.parametrize("cos_psi_value, flagged", [(0.765, 1), (0.775, 0)])
+def test_the_default_criterion_is_the_papers_cos_psi_below_077(cos_psi_value, flagged,
+                                                               tmp_path):
+    """A run in the default configuration subdivides a triangle whose
+    vertex normals have ``cos psi`` just below the seed's threshold of 0.77,
+    and leaves one just above it alone."""
+    psi = float(np.arccos(cos_psi_value))
+    f = tmp_path / "t.json"
+    f.write_text(json.dumps({"width": 32, "height": 32, "triangles": [
+        {"v": [[2, 2], [29, 4], [6, 28]],
+         "n": [rotated(0, 0).tolist(), rotated(0, psi).tolist(),
+               rotated(30, psi / 2).tolist()]}]}))
+    out = tmp_path / "o"
+    assert main(["run", "--triangles", str(f), "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["subdivision"]["flagged"] == flagged
+    assert (rep["subdivision"]["added"] > 0) == bool(flagged)
