@@ -38,7 +38,8 @@ def prepared(name: str):
     sc = load_scene(SCENES / f"{name}.toml")
     scene, _ = screen_triangles(sc)
     cfg = sc.config or PipelineConfig()
-    scene, _ = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
+    scene, _ = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth,
+                         cfg.formats.subpixel_bits)
     sb = cfg.formats.subpixel_bits
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, sb)

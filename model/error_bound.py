@@ -349,7 +349,7 @@ def _shortest_span(frame: Frame, method: Method) -> np.ndarray:
 def error_bound(frame: Frame, cfg: PipelineConfig) -> ErrorBound:
     """The derived bound for every triangle of ``frame`` under ``cfg``.
 
-    Valid for ``psi`` up to 90 degrees (the front end refuses wider
+    Valid for ``psi`` up to 90 degrees (the front end splits wider
     triangles); the bound is monotone in ``psi`` and in the arc lengths, so a
     triangle's largest arc values bound all of its arcs.
     """

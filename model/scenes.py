@@ -29,10 +29,12 @@ __all__ = ["InputError", "ScreenTriangles", "check_normals", "load_triangles"]
 
 MAX_SCREEN = 1 << COORD_INT_BITS
 
-#: the widest angle between a triangle's vertex normals that the pipeline
-#: interpolates: formula (1) and slerp degrade towards antiparallel normals,
-#: and the derived error bound (``docs/error-bound.md``) holds up to here
-MAX_NORMAL_SPREAD_DEG = 90.0
+#: the widest angle between a triangle's vertex normals that the front end
+#: takes: nearer opposite than this no great circle is well defined between
+#: them (their midpoint ``(a + b) / |a + b|`` loses its direction). Wider
+#: than the pipeline's own range (``subdivide.PIPELINE_SPREAD_DEG``), which
+#: the front end reaches by splitting the triangle
+MAX_NORMAL_SPREAD_DEG = 179.0
 
 
 @dataclass(frozen=True)
@@ -106,8 +108,9 @@ def check_normals(normals, path, where_of):
     for t, (a, b) in _wide_pairs(normals):
         deg = np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(normals[t, a] - normals[t, b]) / 2)))
         _fail(path, where_of(t, (a, b)),
-              f"vertex normals {deg:.1f} deg apart; the pipeline interpolates up to "
-              f"{MAX_NORMAL_SPREAD_DEG:.0f} deg (split the triangle)")
+              f"vertex normals {deg:.1f} deg apart, within "
+              f"{180 - MAX_NORMAL_SPREAD_DEG:g} deg of opposite: no great circle joins them "
+              "(give the corner its own normal, or split the face)")
     return normals
 
 

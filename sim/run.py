@@ -210,7 +210,8 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     fx = _pipeline_effects(scene, cfg, lighting)
     gouraud = cfg.method.interpolation is Interpolation.GOURAUD
     cfg = cfg.replace(effects=fx)
-    scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth)
+    scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth,
+                         cfg.formats.subpixel_bits)
     sb = cfg.formats.subpixel_bits
     frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width, scene.height, sb)
     progress.done("raster")

@@ -225,23 +225,27 @@ def _spread_triangle(deg):
          "n": [[0, 0, 1], [float(np.sin(a)), 0, float(np.cos(a))], [0, 0, 1]]}]}
 
 
-@pytest.mark.parametrize("deg", [89.5, 90.5])
-def test_the_normal_spread_limit_on_both_sides_of_90_degrees(deg, tmp_path, capsys):
-    """Vertex normals up to 90 degrees apart run; beyond, one line naming the
-    triangle, its corners and the angle, and no output folder."""
+@pytest.mark.parametrize("deg", [89.5, 90.5, 178.5, 179.5])
+def test_the_normal_spread_limit_on_both_sides(deg, tmp_path, capsys):
+    """Vertex normals up to 179 degrees apart run (beyond the pipeline's 90
+    the front end splits the triangle, and the report counts it); nearer
+    opposite, one line naming the triangle, its corners and the angle, and
+    no output folder."""
     f = tmp_path / "t.json"
     f.write_text(json.dumps(_spread_triangle(deg)))
     out = tmp_path / "o"
     code = main(["run", "--triangles", str(f), "--out", str(out), "-q"])
     err = capsys.readouterr().err.strip().splitlines()
-    if deg < 90:
-        assert code == 0 and (out / "report.json").exists()
-        assert err == []
+    if deg < 179:
+        assert code == 0 and err == []
+        rep = json.loads((out / "report.json").read_text())
+        assert rep["subdivision"]["out_of_range"] == (deg > 90)
+        assert rep["saturated_outputs"] == 0
     else:
         assert code == 2 and not out.exists()
         assert err == [f"arcshade: error: {f}: triangles[0].n[0] and n[1]: vertex normals "
-                       f"{deg:.1f} deg apart; the pipeline interpolates up to 90 deg (split "
-                       "the triangle)"], err
+                       f"{deg:.1f} deg apart, within 1 deg of opposite: no great circle joins "
+                       "them (give the corner its own normal, or split the face)"], err
 
 
 def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys):

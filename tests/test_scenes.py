@@ -214,8 +214,8 @@ BAD_OBJ = [
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n",
      "line 4: normal 1: zero length"),
     # a quad's second fan triangle (corners 1, 3, 4): named by the face's line and corners
-    ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nvn 0.9 0 -0.1\n"
-     "f 1//1 2//2 3//3 4//4\n", "line 9 vertices 3 and 4: vertex normals 96.3 deg apart"),
+    ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nvn 0.01 0 -1\n"
+     "f 1//1 2//2 3//3 4//4\n", "line 9 vertices 3 and 4: vertex normals 179.4 deg apart"),
     # positions near the float64 range: refused by the camera, without an overflow warning
     ("v 0 0 0\nv 1e300 0 0\nv 0 1 0\nf 1 2 3\n", "m.obj line 4 projects to pixels beyond"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2 3\n", "normals for some vertices"),
