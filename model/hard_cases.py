@@ -99,7 +99,8 @@ def catalogue(width: int = 64, long_spans: bool = False) -> list[HardCase]:
                  [[50.1, 1.2], [53.3, 1.4], [51.0, 5.9]],
                  [rotated(10, 0.2), rotated(100, 0.25), _Z]),
         HardCase("wholly off screen", "no visible pixel: rows and spans of no steps",
-                 "set up, no rows issued, no pixels; the cycle model counts its setup",
+                 "in a stream fed to the pipeline: set up, no rows issued, no pixels, the "
+                 "cycle model counts its setup; a run's front end drops it first",
                  [[10.0, -12.0], [20.0, -11.0], [15.0, -4.0]],
                  [_Z, rotated(0, 0.3), rotated(90, 0.3)]),
         HardCase("normals not unit length", "input normals of length 0.25 and 3",

@@ -15,6 +15,7 @@ renormalised in the front end; zero, NaN or infinite values are refused.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -64,6 +65,23 @@ class ScreenTriangles:
     def quantised_verts(self, subpixel_bits: int) -> np.ndarray:
         """(T, 3, 2) int64 vertex coordinates on the subpixel grid (half up)."""
         return np.floor(self.verts * (1 << subpixel_bits) + 0.5).astype(np.int64)
+
+    def covering(self, subpixel_bits: int) -> tuple[ScreenTriangles, int]:
+        """The stream without its triangles that cover no pixel centre on
+        screen (in order), and how many went. Such a triangle would only
+        take a setup slot (and step spans off screen): the pipeline's output
+        is the same without it."""
+        from .raster import rasterise
+
+        r = rasterise(self.quantised_verts(subpixel_bits), self.width, self.height,
+                      subpixel_bits)
+        pixels = np.bincount(r.tri, weights=r.x1 - r.x0, minlength=len(self.verts))
+        keep = pixels > 0
+        if keep.all():
+            return self, 0
+        return dataclasses.replace(
+            self, verts=self.verts[keep], normals=self.normals[keep],
+            depth=None if self.depth is None else self.depth[keep]), int((~keep).sum())
 
 
 # ---------------------------------------------------------------------------

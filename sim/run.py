@@ -80,6 +80,9 @@ class RunResult:
     times: dict = field(default_factory=dict)
     rtl: object = None  # a CosimResult, when an RTL simulator ran
     front_end: dict | None = None  # triangle counts, for a scene file
+    #: the stream's triangles (after subdivision) dropped for covering no
+    #: pixel centre on screen
+    no_pixels: int = 0
     subdivision: dict = field(default_factory=dict)  # what subdivide() did
     effects: dict = field(default_factory=dict)  # what was simulated, what skipped
     gold_normals: GoldenResult | None = None  # the normal lanes, when gold steps dot lanes
@@ -117,7 +120,7 @@ class RunResult:
             "arcshade": __version__,
             "scene": {"name": self.scene.name, "width": self.scene.width,
                       "height": self.scene.height},
-            **({"front_end": self.front_end} if self.front_end is not None else {}),
+            "front_end": {**(self.front_end or {}), "no_pixels": self.no_pixels},
             "triangles": f.triangles,
             "pixels": int(self.gold.raw.shape[0]),
             "pixels_visible": int(np.count_nonzero(self.visible)),
@@ -210,9 +213,11 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     fx = _pipeline_effects(scene, cfg, lighting)
     gouraud = cfg.method.interpolation is Interpolation.GOURAUD
     cfg = cfg.replace(effects=fx)
-    scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth,
-                         cfg.formats.subpixel_bits)
     sb = cfg.formats.subpixel_bits
+    scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth, sb)
+    # a triangle that covers no pixel centre takes no setup slot: the front
+    # end drops it before the pipeline (the RTL is fed the same stream)
+    scene, no_pixels = scene.covering(sb)
     frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width, scene.height, sb)
     progress.done("raster")
     if gouraud:  # the front end shades the vertices; the pipeline interpolates that
@@ -240,7 +245,7 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
         })
         return RunResult(scene, cfg, frame, gold, None, cycles, times=progress.times,
                          subdivision=split, effects=report, vertex_vectors=vectors,
-                         lighting=lighting, reference=reference)
+                         lighting=lighting, reference=reference, no_pixels=no_pixels)
     gold = golden(frame, cfg)
     progress.done("golden")
     if fx.lanes is LaneMode.NORMAL:
@@ -266,7 +271,7 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,
                      subdivision=split, effects=report,
                      gold_normals=None if gold_n is gold else gold_n,
-                     vertex_vectors=scene.normals, lighting=fx)
+                     vertex_vectors=scene.normals, lighting=fx, no_pixels=no_pixels)
 
 
 def _shade(normals, res: RunResult):
@@ -389,7 +394,7 @@ def summary_lines(report: dict) -> list[str]:
         fe = report.get("front_end")
         dropped = (f" (of the mesh's {fe['mesh']} triangles: "
                    + ", ".join(f"{fe[k]} {k.replace('_', ' ')}" for k in FRONT_END_DROPS)
-                   + ")") if fe else ""
+                   + ")") if fe and "mesh" in fe else ""
         return lines + [f"no pixels to measure an error on: the stream covers none{dropped}"] + (
             [f"bit exact: {report['bit_exact']}"] if "bit_exact" in report else [])
     il = e.get("intensity_lsb")

@@ -416,3 +416,24 @@ def test_an_interrupt_is_one_line_and_the_signal_s_exit_status(signum, tmp_path)
     assert r.stderr.endswith(f"\narcshade: run: interrupted ({name})\n")  # after progress
     assert "Traceback" not in r.stderr
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_a_triangle_that_covers_no_pixel_centre_takes_no_setup_slot(tmp_path):
+    """A sliver between pixel centres (and one wholly off screen) is dropped
+    before the pipeline: the run's cycles and pixels are those of the
+    stream without them, and the report counts them."""
+    good = {"v": [[1.2, 1.5], [12.5, 3.25], [4, 10.75]],
+            "n": [[0, 0, 1], [0.3, 0, 1], [0, 0.3, 1]]}
+    sliver = {"v": [[2.1, 5.1], [9.9, 5.2], [5.0, 5.3]], "n": [[0, 0, 1]] * 3}
+    off = {"v": [[20, 2], [30, 3], [25, 9]], "n": [[0, 0, 1]] * 3}
+    reports = []
+    for name, tris in (("with", [sliver, good, off]), ("without", [good])):
+        f = tmp_path / f"{name}.json"
+        f.write_text(json.dumps({"width": 16, "height": 12, "triangles": tris}))
+        out = tmp_path / name
+        assert main(["run", "--triangles", str(f), "--out", str(out), "-q"]) == 0
+        reports.append(json.loads((out / "report.json").read_text()))
+    with_, without = reports
+    assert with_["front_end"] == {"no_pixels": 2} and without["front_end"] == {"no_pixels": 0}
+    assert with_["triangles"] == without["triangles"] == 1
+    assert with_["cycles"] == without["cycles"] and with_["pixels"] == without["pixels"]

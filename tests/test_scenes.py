@@ -68,7 +68,8 @@ def test_every_example_scene_runs(path, tmp_path):
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
-    assert rep["front_end"]["kept"] + rep["subdivision"]["added"] == rep["triangles"] > 0
+    fe = rep["front_end"]
+    assert fe["kept"] + rep["subdivision"]["added"] - fe["no_pixels"] == rep["triangles"] > 0
     assert 0 < rep["pixels_visible"] <= rep["pixels"]
     assert rep["saturated_outputs"] == 0
     from PIL import Image
@@ -142,7 +143,7 @@ def test_a_scene_with_nothing_to_draw_says_so(tmp_path, capsys):
     assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")]) == 0
     rep = json.loads((tmp_path / "o" / "report.json").read_text())
     assert rep["front_end"] == {"mesh": 1, "behind_camera": 0, "back_faces": 0, "degenerate": 1,
-                                "off_screen": 0, "kept": 0}
+                                "off_screen": 0, "kept": 0, "no_pixels": 0}
     assert rep["pixels"] == 0 and rep["cycles"]["total"] == 0
     out = capsys.readouterr().out
     assert "cycles 0 (no pixels)" in out
@@ -274,17 +275,23 @@ def test_scene_pipeline_section_is_used_unless_config_is_given(tmp_path):
 
 def test_a_scene_runs_as_the_frame_of_its_stream(tmp_path):
     """``arcshade run`` on a scene file: its pixel dump is, integer for
-    integer, the golden model on the frame of the scene's screen triangles
-    (the front end adds nothing between the two)."""
+    integer, the golden model on the frame of the scene's screen triangles;
+    the front end's one step between them, dropping the triangles that
+    cover no pixel centre, changes no pixel (only the triangles' numbers)."""
     from arcshade.model.config import PipelineConfig
 
     tris, _ = screen_triangles(load_scene(Path("scenes/normals.toml")))
     f = Frame.build(tris.quantised_verts(4), tris.normals, tris.width, tris.height, 4)
     gold = golden(f, PipelineConfig())
+    kept, dropped = tris.covering(4)
+    assert dropped > 0  # slivers between pixel centres, on the torus's rim
+    fk = Frame.build(kept.quantised_verts(4), kept.normals, kept.width, kept.height, 4)
     out = tmp_path / "o"
     assert main(["run", "scenes/normals.toml", "--out", str(out), "-q"]) == 0
     with np.load(out / "pixels.npz") as z:
-        np.testing.assert_array_equal(z["tri"], f.raster.tri[gold.interp.row])
         np.testing.assert_array_equal(z["x"], gold.interp.x)
         np.testing.assert_array_equal(z["y"], f.raster.y[gold.interp.row])
         np.testing.assert_array_equal(z["raw"], gold.raw)
+        np.testing.assert_array_equal(z["tri"], fk.raster.tri[golden(fk, PipelineConfig())
+                                                                .interp.row])
+    assert json.loads((out / "report.json").read_text())["front_end"]["no_pixels"] == dropped
