@@ -8,9 +8,10 @@ line, ``FILE: key: problem``.
 
 The front end, :func:`screen_triangles`:
 
-1. applies the mesh transform (scale, rotation, translation) to positions
-   and (rotation only) to normals: normals stay in world space, as the lights
-   are;
+1. applies the mesh transform (scale, rotation, translation, or with
+   ``fit`` the rotation and then the placement that fills the camera's view)
+   to positions and (rotation only) to normals: normals stay in world space,
+   as the lights are;
 2. projects to pixels (``orthographic``, ``perspective``; ``screen``: the
    positions already are pixels ``x, y`` and depth ``z``);
 3. drops triangles behind the camera (any vertex nearer than the near plane,
@@ -22,6 +23,7 @@ The front end, :func:`screen_triangles`:
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -36,7 +38,7 @@ from .meshes import BUILTIN, Mesh, builtin
 from .scenes import MAX_SCREEN, ScreenTriangles, check_normals
 
 __all__ = ["Camera", "Light", "Material", "Scene", "default_scene", "load_scene",
-           "screen_triangles"]
+           "obj_scene", "scene_text", "screen_triangles"]
 
 #: nearest depth a perspective camera draws, in world units
 NEAR = 1e-3
@@ -159,7 +161,7 @@ def load_scene(path: str | Path) -> Scene:
             rd.fail(shown_key(k), f"unknown key (expected one of {', '.join(sorted(_TOP))})")
     name = rd.string("name", data.get("name", path.stem))
 
-    m = rd.table(data, "mesh", {"builtin", "obj", "scale", "rotate_deg", "translate"})
+    m = rd.table(data, "mesh", {"builtin", "obj", "scale", "rotate_deg", "translate", "fit"})
     if ("builtin" in m) == ("obj" in m):
         rd.fail("mesh", "give exactly one of builtin = NAME or obj = FILE")
     if "builtin" in m:
@@ -173,7 +175,11 @@ def load_scene(path: str | Path) -> Scene:
         "scale": rd.number("mesh.scale", m.get("scale", 1.0), positive=True),
         "rotate_deg": rd.vector("mesh.rotate_deg", m.get("rotate_deg", [0, 0, 0])),
         "translate": rd.vector("mesh.translate", m.get("translate", [0, 0, 0])),
+        "fit": rd.boolean("mesh.fit", m.get("fit", False)),
     }
+    if transform["fit"] and ("scale" in m or "translate" in m):
+        rd.fail("mesh.fit", "fit = true places and sizes the mesh itself: give it without "
+                "scale and translate")
 
     c = rd.table(data, "camera", set(Camera.__dataclass_fields__))
     cam = Camera(
@@ -247,6 +253,32 @@ def _rotation(deg) -> np.ndarray:
     return rz @ ry @ rx
 
 
+#: how much of the camera's view a fitted mesh's bounding sphere fills
+FIT_SHARE = 0.9
+
+
+def _fitted(pos, cam: Camera) -> np.ndarray:
+    """``(F, 3, 3)`` positions moved and scaled so that their bounding sphere
+    (centred on their bounding box, through the farthest vertex) is centred
+    on what the camera looks at and fills :data:`FIT_SHARE` of its view."""
+    pts = pos.reshape(-1, 3)
+    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+    radius = float(np.linalg.norm(pts - centre, axis=1).max(initial=0.0))
+    if cam.projection == "screen":  # pixels: the image's centre, at depth 0
+        target = np.array([cam.width / 2.0, cam.height / 2.0, 0.0])
+        want = FIT_SHARE * min(cam.width, cam.height) / 2.0
+    else:
+        target = np.asarray(cam.look_at, dtype=np.float64)
+        if cam.projection == "orthographic":  # extent world units span the image height
+            want = FIT_SHARE * cam.extent * min(1.0, cam.width / cam.height) / 2.0
+        else:  # the sphere's angular radius: FIT_SHARE of the half field of view
+            half = math.radians(cam.fov_deg) / 2.0 * min(1.0, cam.width / cam.height)
+            distance = float(np.linalg.norm(np.subtract(cam.position, cam.look_at)))
+            want = distance * math.sin(FIT_SHARE * half)
+    scale = want / radius if radius > 0 else 1.0
+    return (pos - centre) * scale + target
+
+
 def screen_triangles(scene: Scene) -> tuple[ScreenTriangles, dict]:
     """The scene's visible triangles in pixels, and what the front end did.
 
@@ -259,7 +291,10 @@ def screen_triangles(scene: Scene) -> tuple[ScreenTriangles, dict]:
     pos, nrm = scene.mesh.triangles()  # (F, 3, 3) each
     t = scene.transform or {}
     rot = _rotation(t.get("rotate_deg", (0, 0, 0)))
-    pos = pos @ rot.T * t.get("scale", 1.0) + np.asarray(t.get("translate", (0, 0, 0)))
+    if t.get("fit"):
+        pos = _fitted(pos @ rot.T, cam)
+    else:
+        pos = pos @ rot.T * t.get("scale", 1.0) + np.asarray(t.get("translate", (0, 0, 0)))
     nrm = nrm @ rot.T
     w, h = cam.width, cam.height
     if cam.projection == "screen":
@@ -318,6 +353,54 @@ def screen_triangles(scene: Scene) -> tuple[ScreenTriangles, dict]:
                            intensities=np.array([lt.intensity for lt in scene.lights]),
                            material=scene.material, depth=depth[keep])
     return tris, counts
+
+
+#: the light of a scene made for an OBJ file alone (from the upper left, as
+#: the default scene's)
+OBJ_LIGHT = (-0.4, 0.5, 0.77)
+
+
+def obj_scene(path: str | Path) -> Scene:
+    """The scene ``arcshade run MODEL.obj`` renders: the OBJ fitted to the
+    default camera's view (:data:`FIT_SHARE`), one light, the default
+    material. :func:`scene_text` writes it as a scene file."""
+    from .obj import load_obj
+
+    path = Path(path)
+    light = np.asarray(OBJ_LIGHT, dtype=np.float64)
+    lights = (Light(tuple(light / np.linalg.norm(light))),)
+    return Scene(path.stem, load_obj(path), Camera(), lights, Material(),
+                 transform={"rotate_deg": (0.0, 0.0, 0.0), "fit": True}, source=str(path))
+
+
+def scene_text(scene: Scene, obj: str | Path) -> str:
+    """A scene file that reproduces ``scene`` (an OBJ mesh, ``obj``: its path
+    as the file should name it)."""
+    def vec(v):
+        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+    t, cam, mat = scene.transform, scene.camera, scene.material
+    # a JSON string is a TOML basic string
+    lines = [f"name = {json.dumps(scene.name)}", "", "[mesh]",
+             f"obj = {json.dumps(Path(obj).as_posix())}"]
+    if t.get("fit"):
+        lines += ["fit = true", f"rotate_deg = {vec(t.get('rotate_deg', (0, 0, 0)))}"]
+    else:
+        lines += [f"scale = {float(t.get('scale', 1.0))!r}",
+                  f"rotate_deg = {vec(t.get('rotate_deg', (0, 0, 0)))}",
+                  f"translate = {vec(t.get('translate', (0, 0, 0)))}"]
+    lines += ["", "[camera]", f'projection = "{cam.projection}"', f"width = {cam.width}",
+              f"height = {cam.height}", f"position = {vec(cam.position)}",
+              f"look_at = {vec(cam.look_at)}", f"up = {vec(cam.up)}",
+              f"extent = {float(cam.extent)!r}", f"fov_deg = {float(cam.fov_deg)!r}",
+              f"cull_back_faces = {'true' if cam.cull_back_faces else 'false'}"]
+    for lt in scene.lights:
+        lines += ["", "[[lights]]", f"direction = {vec(lt.direction)}",
+                  f"intensity = {float(lt.intensity)!r}"]
+    lines += ["", "[material]"] + [f"{k} = {getattr(mat, k)!r}" if k != "shininess" else
+                                   f"shininess = {int(mat.shininess)}"
+                                   for k in Material.__dataclass_fields__]
+    return "\n".join(lines) + "\n"
 
 
 def default_scene(size: int = 256) -> ScreenTriangles:

@@ -51,9 +51,10 @@ def _parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scene or a triangle stream through the pipeline")
     run.add_argument("scene", nargs="?", metavar="SCENE", type=Path,
-                     help="a scene file (docs/scenes.md) or an example's name (sphere, vase, "
-                          "icosahedron, normals, two-lights; default: the built-in sphere "
-                          "scene)")
+                     help="a scene file (docs/scenes.md), an example's name (sphere, vase, "
+                          "icosahedron, normals, two-lights), or a Wavefront OBJ file alone "
+                          "(fitted to the view, one light; the scene file of the run is "
+                          "written beside its outputs); default: the built-in sphere scene")
     run.add_argument("--triangles", metavar="FILE.json", type=Path,
                      help="screen-space triangles (default: the built-in sphere scene)")
     run.add_argument("--config", metavar="FILE.toml", type=Path,
@@ -164,7 +165,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
-    from arcshade.model.scene_file import default_scene, load_scene, screen_triangles
+    from arcshade.model.scene_file import (
+        default_scene,
+        load_scene,
+        obj_scene,
+        scene_text,
+        screen_triangles,
+    )
 
     from .run import RUN_FILES, Progress, simulate, summary_lines, write_run
 
@@ -176,7 +183,17 @@ def _cmd_run(args) -> int:
         raise InputError(f"--size: sizes the built-in default scene only; "
                          f"{args.scene or args.triangles} gives its own size (a scene file in "
                          "[camera] width and height, a triangles file in width and height)")
-    if args.scene:
+    extra = {}
+    if args.scene and Path(args.scene).suffix.lower() == ".obj":
+        # an OBJ alone: fitted to the default camera, one light, the default
+        # material; the scene file that reproduces the run goes beside it
+        obj = Path(args.scene)
+        if not obj.is_file():
+            raise InputError(f"{obj}: cannot read (no such file)")
+        sc = obj_scene(obj)
+        scene, front_end = screen_triangles(sc)
+        extra["scene.toml"] = scene_text(sc, obj.resolve())
+    elif args.scene:
         sc = load_scene(scene_path(args.scene))
         scene, front_end = screen_triangles(sc)
         if cfg is None:
@@ -215,11 +232,14 @@ def _cmd_run(args) -> int:
         progress.done(args.sim)
         res.sim = {"name": args.sim, "cycle_exact": co.cycle_exact}
         res.rtl = co
-    report = write_run(res, args.out, progress)
+    report = write_run(res, args.out, progress, extra)
     if not args.quiet:
         for line in summary_lines(report):
             print(line)
-        print(f"wrote {args.out}/: {' '.join(RUN_FILES)}")
+        print(f"wrote {args.out}/: {' '.join((*RUN_FILES, *extra))}")
+        if extra:
+            print(f"  {args.out}/scene.toml: the scene file of this run "
+                  f"(arcshade run {args.out}/scene.toml repeats it)")
     return 0
 
 

@@ -317,8 +317,11 @@ def intensity_error(shaded, reference, covered) -> dict:
     }
 
 
-def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
-    """Write every output of a run into ``out_dir`` at once; return the report."""
+def write_run(res: RunResult, out_dir: str | Path, progress: Progress,
+              extra: dict | None = None) -> dict:
+    """Write every output of a run into ``out_dir`` at once; return the report.
+    ``extra``: more text files to write beside them, by name."""
+    extra = extra or {}
     f, b = res.frame, res.budget
     row, x = res.gold.interp.row, res.gold.interp.x
     vis = res.visible
@@ -364,7 +367,9 @@ def write_run(res: RunResult, out_dir: str | Path, progress: Progress) -> dict:
         if res.rtl is not None:
             report["cycles"]["total"] = res.rtl.cycles_rtl  # measured on the RTL
         write_json(stage / "report.json", report)
-        assert sorted(f.name for f in stage.iterdir()) == sorted(RUN_FILES)
+        for name, text in extra.items():
+            (stage / name).write_text(text)
+        assert sorted(f.name for f in stage.iterdir()) == sorted((*RUN_FILES, *extra))
     return report
 
 

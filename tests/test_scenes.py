@@ -295,3 +295,64 @@ def test_a_scene_runs_as_the_frame_of_its_stream(tmp_path):
         np.testing.assert_array_equal(z["tri"], fk.raster.tri[golden(fk, PipelineConfig())
                                                                 .interp.row])
     assert json.loads((out / "report.json").read_text())["front_end"]["no_pixels"] == dropped
+
+
+CUBE_OBJ = """# a cube far from the origin, its corners' normals smooth (109.5 deg apart)
+v 1000 1000 1000\nv 1010 1000 1000\nv 1010 1010 1000\nv 1000 1010 1000
+v 1000 1000 1010\nv 1010 1000 1010\nv 1010 1010 1010\nv 1000 1010 1010
+vn -1 -1 -1\nvn 1 -1 -1\nvn 1 1 -1\nvn -1 1 -1\nvn -1 -1 1\nvn 1 -1 1\nvn 1 1 1\nvn -1 1 1
+f 1//1 4//4 3//3 2//2\nf 5//5 6//6 7//7 8//8\nf 1//1 2//2 6//6 5//5
+f 2//2 3//3 7//7 6//6\nf 3//3 4//4 8//8 7//7\nf 4//4 1//1 5//5 8//8
+"""
+
+
+@pytest.mark.parametrize("projection", ["orthographic", "perspective", "screen"])
+def test_fit_fills_the_view_wherever_the_mesh_is(projection, tmp_path):
+    """``[mesh] fit = true``: the mesh's bounding sphere is centred on what
+    the camera looks at and fills 0.9 of its view, whatever its file's
+    coordinates (here a cube 10 units wide, 1000 units from the origin)."""
+    from arcshade.model.scene_file import FIT_SHARE
+
+    (tmp_path / "m.obj").write_text(CUBE_OBJ)
+    (tmp_path / "s.toml").write_text(
+        f'[mesh]\nobj = "m.obj"\nfit = true\nrotate_deg = [30, 40, 0]\n'
+        f'[camera]\nprojection = "{projection}"\nwidth = 200\nheight = 160\n'
+        "cull_back_faces = false\n")
+    tris, counts = screen_triangles(load_scene(tmp_path / "s.toml"))
+    assert counts["kept"] == counts["mesh"] == 12
+    xy = tris.verts.reshape(-1, 2)
+    centre = (xy.min(axis=0) + xy.max(axis=0)) / 2
+    # a rotated cube's box on screen is centred to within its asymmetry
+    np.testing.assert_allclose(centre, [100, 80], atol=8)
+    # the sphere fills 0.9 of the short side (seen in perspective, a little
+    # less: its outline subtends 0.9 of the half field of view); the cube's
+    # corners lie on it, so inside its outline, and reach most of the way
+    radius = np.linalg.norm(xy - [100, 80], axis=1).max()
+    assert 0.6 * FIT_SHARE * 80 < radius <= FIT_SHARE * 80 * (1 + 1e-9)
+
+
+def test_fit_with_scale_or_translate_is_refused(tmp_path):
+    refused(tmp_path, '[mesh]\nbuiltin = "sphere"\nfit = true\nscale = 2\n',
+            "mesh.fit: fit = true places and sizes the mesh itself")
+
+
+def test_an_obj_alone_renders_fitted_and_writes_its_scene_file(tmp_path, capsys):
+    """``arcshade run MODEL.obj``: the default camera, one light, the mesh
+    fitted; normals 109.5 degrees apart split into the pipeline's range;
+    ``scene.toml`` beside the outputs reproduces the run, byte for byte."""
+    obj = tmp_path / "cube.obj"
+    obj.write_text(CUBE_OBJ)
+    out = tmp_path / "o"
+    assert main(["run", str(obj), "--out", str(out)]) == 0
+    assert "scene.toml: the scene file of this run" in capsys.readouterr().out
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["pixels"] > 0.1 * 256 * 256 and rep["saturated_outputs"] == 0
+    assert rep["subdivision"]["out_of_range"] > 0
+    again = tmp_path / "again"
+    assert main(["run", str(out / "scene.toml"), "--out", str(again), "-q"]) == 0
+    assert (again / "pixels.npz").read_bytes() == (out / "pixels.npz").read_bytes()
+    # a missing OBJ: one line, nothing written
+    assert main(["run", str(tmp_path / "nope.obj"), "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"arcshade: error: {tmp_path / 'nope.obj'}: cannot read (no such file)"]
+    assert not (tmp_path / "bad").exists()
