@@ -147,7 +147,7 @@ class _Reader:
 
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file (an OBJ mesh is read relative to it)."""
-    from .obj import load_obj
+    from .obj import CREASE_DEG, load_obj
 
     path = Path(path)
     text = read_input(path)
@@ -161,7 +161,8 @@ def load_scene(path: str | Path) -> Scene:
             rd.fail(shown_key(k), f"unknown key (expected one of {', '.join(sorted(_TOP))})")
     name = rd.string("name", data.get("name", path.stem))
 
-    m = rd.table(data, "mesh", {"builtin", "obj", "scale", "rotate_deg", "translate", "fit"})
+    m = rd.table(data, "mesh", {"builtin", "obj", "scale", "rotate_deg", "translate", "fit",
+                                "crease_deg"})
     if ("builtin" in m) == ("obj" in m):
         rd.fail("mesh", "give exactly one of builtin = NAME or obj = FILE")
     if "builtin" in m:
@@ -170,7 +171,11 @@ def load_scene(path: str | Path) -> Scene:
         obj = path.parent / rd.string("mesh.obj", m["obj"])
         if not obj.is_file():
             rd.fail("mesh.obj", f"{obj}: cannot read (no such file)")
-        mesh = load_obj(obj)
+        mesh = load_obj(obj, rd.number("mesh.crease_deg", m.get("crease_deg", CREASE_DEG),
+                                       0.0, 180.0))
+    if "crease_deg" in m and "builtin" in m:
+        rd.fail("mesh.crease_deg", "applies to an OBJ file's faces without normals; a "
+                "built-in mesh has its surface's own")
     transform = {
         "scale": rd.number("mesh.scale", m.get("scale", 1.0), positive=True),
         "rotate_deg": rd.vector("mesh.rotate_deg", m.get("rotate_deg", [0, 0, 0])),

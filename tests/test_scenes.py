@@ -356,3 +356,88 @@ def test_an_obj_alone_renders_fitted_and_writes_its_scene_file(tmp_path, capsys)
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"arcshade: error: {tmp_path / 'nope.obj'}: cannot read (no such file)"]
     assert not (tmp_path / "bad").exists()
+
+
+_CUBE_NO_VN = "\n".join([
+    "v 0 0 0", "v 1 0 0", "v 1 1 0", "v 0 1 0", "v 0 0 1", "v 1 0 1", "v 1 1 1", "v 0 1 1",
+    "f 1 4 3 2", "f 5 6 7 8", "f 1 2 6 5", "f 2 3 7 6", "f 3 4 8 7", "f 4 1 5 8"]) + "\n"
+
+
+def _corner_normals(tmp_path, text, **kw):
+    p = tmp_path / "m.obj"
+    p.write_text(text)
+    mesh = load_obj(p, **kw)
+    return mesh.normals[mesh.face_normals], mesh
+
+
+def test_obj_normals_keep_a_cad_part_s_hard_edges(tmp_path):
+    """No ``vn``: at the default crease angle (60 degrees) a cube's faces,
+    90 degrees apart, do not smooth into each other: every corner takes its
+    own face's normal."""
+    n, mesh = _corner_normals(tmp_path, _CUBE_NO_VN)
+    p = mesh.positions[mesh.faces]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    np.testing.assert_allclose(n, np.broadcast_to(face[:, None], n.shape), atol=1e-12)
+
+
+def test_obj_normals_are_angle_weighted_across_a_crease_wider_than_the_edges(tmp_path):
+    """Above 90 degrees of crease the cube is smooth: each corner averages
+    its three faces, each weighted by its angle at the vertex, 90 degrees
+    for every face however its quad is cut into triangles (45 + 45 on one
+    side of the diagonal, 90 on the other), so the corner normals point
+    exactly along the cube's diagonals."""
+    n, mesh = _corner_normals(tmp_path, _CUBE_NO_VN, crease_deg=100.0)
+    want = mesh.positions[mesh.faces] - 0.5
+    want /= np.linalg.norm(want, axis=-1, keepdims=True)
+    np.testing.assert_allclose(n, want, atol=1e-12)
+
+
+def test_obj_smoothing_groups_are_respected(tmp_path):
+    """An octahedron (faces 70.5 degrees apart, under a crease of 80):
+    ``s 1`` smooths its faces into each other, ``s off`` keeps each flat,
+    and two groups smooth within themselves only."""
+    verts = ["v 1 0 0", "v -1 0 0", "v 0 1 0", "v 0 -1 0", "v 0 0 1", "v 0 0 -1"]
+    top = ["f 1 3 5", "f 3 2 5", "f 2 4 5", "f 4 1 5"]
+    bottom = ["f 3 1 6", "f 2 3 6", "f 4 2 6", "f 1 4 6"]
+
+    def normals(*blocks):
+        text = "\n".join(verts + [line for b in blocks for line in b]) + "\n"
+        return _corner_normals(tmp_path, text, crease_deg=80.0)
+
+    smooth, mesh = normals(["s 1"], top, bottom)
+    want = mesh.positions[mesh.faces]  # the vertices are unit: the sphere's normals
+    np.testing.assert_allclose(smooth, want, atol=1e-12)
+    flat, _ = normals(["s off"], top, bottom)
+    assert np.allclose(flat, flat[:, :1]) and not np.allclose(flat, want)
+    split, _ = normals(["s 1"], top, ["s 2"], bottom)
+    # the equator's vertices average only their own half's faces
+    assert np.allclose(split[:4, 2], [0, 0, 1]) and abs(split[0, 0, 2]) > 0.3
+
+
+@pytest.mark.parametrize("text, message", [
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\ns smooth\nf 1 2 3\n",
+     'line 4: s: expected a smoothing group number or off, got "smooth"'),
+])
+def test_bad_smoothing_groups(tmp_path, text, message):
+    refused(tmp_path, '[mesh]\nobj = "m.obj"\n', message, obj_text=text)
+
+
+def test_crease_deg_is_checked_and_only_for_an_obj(tmp_path):
+    refused(tmp_path, '[mesh]\nbuiltin = "sphere"\ncrease_deg = 30\n',
+            "mesh.crease_deg: applies to an OBJ file's faces without normals")
+    (tmp_path / "m.obj").write_text(_CUBE_NO_VN)
+    refused(tmp_path, '[mesh]\nobj = "m.obj"\ncrease_deg = 200\n',
+            "mesh.crease_deg: 200 is outside [0.0, 180.0]")
+
+
+def test_an_obj_with_a_face_of_no_area_renders(tmp_path):
+    """A face with a repeated vertex has no normal of its own and covers no
+    pixel: the mesh renders, the face dropped as degenerate."""
+    (tmp_path / "m.obj").write_text(_CUBE_NO_VN + "f 1 1 2\n")
+    (tmp_path / "s.toml").write_text('[mesh]\nobj = "m.obj"\nfit = true\n'
+                                     "rotate_deg = [30, 40, 0]\n")
+    out = tmp_path / "o"
+    assert main(["run", str(tmp_path / "s.toml"), "--out", str(out), "-q"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["front_end"]["degenerate"] == 1 and rep["pixels"] > 0
