@@ -52,6 +52,10 @@ class CycleReport:
     hidden_steps : off-screen pixels stepped
     rows_issued : rows the row unit issues
     pixel_cycle : (P,) int64 the cycle each visible pixel leaves, stream order
+    wait_setup, wait_rows : cycles the span unit, its span done, waited for
+        the next span's values: on a row whose triangle's setup was late
+        (the row unit had finished the triangle before), or on the row unit
+        itself (its latency, interval or queue)
     """
 
     total: int
@@ -60,6 +64,17 @@ class CycleReport:
     hidden_steps: int
     rows_issued: int
     pixel_cycle: np.ndarray
+    wait_setup: int = 0
+    wait_rows: int = 0
+
+    @property
+    def bound_by(self) -> str:
+        """The unit that set the frame's time: ``pixels`` when the span unit
+        stepped more cycles than it waited, else the unit it waited on most
+        (``setup`` or ``rows``)."""
+        if self.span_busy >= self.wait_setup + self.wait_rows:
+            return "pixels"
+        return "setup" if self.wait_setup >= self.wait_rows else "rows"
 
     @property
     def per_pixel(self) -> float:
@@ -74,6 +89,9 @@ class CycleReport:
             "span_idle": self.total - self.span_busy,
             "hidden_steps": self.hidden_steps,
             "rows_issued": self.rows_issued,
+            "span_wait_setup": self.wait_setup,
+            "span_wait_rows": self.wait_rows,
+            "bound_by": self.bound_by,
         }
 
 
@@ -105,11 +123,13 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
     row_end = 0
     span_free = 0
     row = 0
+    wait = {"setup": 0, "rows": 0}
     for i, n in enumerate(nrows):
         setup_begin += si
         if i >= sq:
             setup_begin = max(setup_begin, taken[i - sq])
         row_start = max(setup_begin + ls, row_end)
+        late_setup = setup_begin + ls > row_end  # the row unit waited for this triangle
         taken.append(row_start)
         issue = row_start - ir
         for _ in range(n):
@@ -120,6 +140,9 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
                 if q >= depth:
                     issue = max(issue, popped[q - depth])
                 begin = max(issue + lr, span_free)
+                if begin > span_free and popped:  # the span unit waited (not at the start)
+                    wait["setup" if late_setup else "rows"] += begin - span_free
+                late_setup = False  # later rows of the triangle: the row unit's pace
                 span_free = begin + s
                 popped.append(begin)
                 span_start[row] = begin
@@ -137,4 +160,6 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
         hidden_steps=busy - int(pixel_cycle.size),
         rows_issued=int(sum(nrows)),
         pixel_cycle=pixel_cycle,
+        wait_setup=wait["setup"],
+        wait_rows=wait["rows"],
     )

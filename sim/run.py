@@ -386,7 +386,8 @@ def summary_lines(report: dict) -> list[str]:
         s = e[k]
         return f"max {s['max_deg']:.4f}  mean {s['mean_deg']:.5f}  p99 {s['p99_deg']:.4f} deg"
 
-    per_pixel = "no pixels" if c["per_pixel"] is None else f"{c['per_pixel']} per pixel"
+    per_pixel = "no pixels" if c["per_pixel"] is None else (
+        f"{c['per_pixel']} per pixel, bound by {c['bound_by']}")
     lines = [
         f"scene {report['scene']['name']}: {report['triangles']} triangles, "
         f"{report['pixels']} pixels, {report['rows']} rows",

@@ -112,3 +112,22 @@ def test_default_scene_meets_the_throughput_target():
     assert c.per_pixel <= 1.10
     # the span unit's busy cycles are a lower bound
     assert c.total >= c.span_busy
+
+
+def test_the_report_says_which_unit_bounds_the_frame():
+    """The default scene at 256 x 256 is bound by its pixels; at 64 x 64 its
+    1104 triangles cover about 2600 pixels and the span unit waits on the
+    setup (12 cycles a triangle) most of the time. The waits and the busy
+    cycles account for the idle time, but for the first span's latency and
+    the last pixel's."""
+    timing = PipelineConfig().timing
+    for size, bound in ((256, "pixels"), (64, "setup")):
+        c = cycle_model(frame_of(default_scene(size)), timing)
+        assert c.bound_by == bound, (size, c.to_dict())
+        first_span = min(c.pixel_cycle) - timing.pixel_latency  # no wait before it
+        assert c.wait_setup + c.wait_rows + c.span_busy + first_span < c.total
+        assert c.total - (c.wait_setup + c.wait_rows + c.span_busy + first_span) \
+            <= timing.pixel_latency + 1
+    # setup every 40 cycles: the rows keep up, the setup does not
+    slow = cycle_model(frame_of(default_scene(64)), Timing(setup_interval=40))
+    assert slow.wait_setup > 10 * slow.wait_rows
