@@ -157,6 +157,9 @@ BUILTIN = {
     "vase": vase,
     "icosahedron": icosahedron,
     "lowpoly-sphere": lambda: uv_sphere(4, 6),
+    # a dense mesh: at 256 x 256, one to four pixels a triangle, so that the
+    # setup, not the pixels, sets the frame's time
+    "dense-torus": lambda: torus(rings=192, sides=96),
 }
 
 

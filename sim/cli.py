@@ -52,7 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scene or a triangle stream through the pipeline")
     run.add_argument("scene", nargs="?", metavar="SCENE", type=Path,
                      help="a scene file (docs/scenes.md), an example's name (sphere, vase, "
-                          "icosahedron, normals, two-lights), or a Wavefront OBJ file alone "
+                          "icosahedron, normals, two-lights, dense), or a Wavefront OBJ file alone "
                           "(fitted to the view, one light; the scene file of the run is "
                           "written beside its outputs); default: the built-in sphere scene")
     run.add_argument("--triangles", metavar="FILE.json", type=Path,

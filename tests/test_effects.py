@@ -36,6 +36,7 @@ SCENES = Path(__file__).resolve().parents[1] / "scenes"
 EXPECTED = {
     "normals": (LaneMode.NORMAL, ["N.x", "N.y", "N.z"], []),
     "sphere": (LaneMode.DOTS, ["N.L0"], ["ambient", "diffuse"]),
+    "dense": (LaneMode.DOTS, ["N.L0"], ["ambient", "diffuse"]),
     "icosahedron": (LaneMode.DOTS, ["N.L0"], ["ambient", "diffuse"]),
     "vase": (LaneMode.DOTS, ["N.L0", "N.H0"], ["ambient", "diffuse", "specular"]),
     # four vectors: three normal lanes and the dot products per pixel are fewer
