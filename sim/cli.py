@@ -128,7 +128,8 @@ def _parser() -> argparse.ArgumentParser:
                          "sphere,vase,icosahedron)")
     sw.add_argument("--grid", default="reduced",
                     help="reduced (default; minutes), widths (for --synth), clock (lookahead, "
-                         "for --synth spans), area (for --synth pixels --cells) or full "
+                         "for --synth spans), area (for --synth pixels --cells), setup (the "
+                         "setup's and row unit's pace, on a dense scene) or full "
                          "(docs/sweep.md)")
     sw.add_argument("--config", metavar="FILE.toml", type=Path,
                     help="the base configuration (default: the built-in one)")

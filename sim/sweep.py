@@ -43,6 +43,11 @@ KNOBS = {
     "lookahead": ("method", "lookahead"),
     # the baselines (docs/baselines.md), each stepped per scanline
     "interpolation": ("method", "interpolation"),
+    # throughput: what the setup's and the row unit's pace cost on a dense
+    # mesh (cycles; with --cells, the multipliers they share or do not)
+    "setup_interval": ("timing", "setup_interval"),
+    "setup_queue": ("timing", "setup_queue"),
+    "row_interval": ("timing", "row_interval"),
 }
 
 #: named grids: the values each knob takes, one knob at a time around the base
@@ -76,6 +81,16 @@ GRIDS = {
         "setup": ["corrected"],
         "interpolation": ["phong", "gouraud"],
     },
+    # on a dense mesh (scenes/dense.toml): the setup's interval, the
+    # triangles it holds in flight and the row unit's interval, whose price
+    # is cycles where the setup bounds the frame; one at a time around the
+    # base (the queue of 4 holds the default at 10 cycles a triangle
+    # whatever the interval), so a base of --config sets the others
+    "setup": {
+        "setup_interval": [2, 4, 8],
+        "setup_queue": [8, 16, 24],
+        "row_interval": [1],
+    },
     "full": {
         "normal_frac": [8, 10, 12, 13, 14, 15, 16, 18, 20],
         "guard_bits": [0, 2, 4, 6, 8, 10, 12],
@@ -89,7 +104,7 @@ GRIDS = {
 }
 
 #: bump when a point's measurement changes, to invalidate cached rows
-ROW_VERSION = 5
+ROW_VERSION = 7
 
 
 @dataclass(frozen=True)
@@ -239,6 +254,11 @@ def _measure(point: Point) -> dict:
         "cycles": res.cycles.total,
         "pixels": res.cycles.pixels,
         "triangles": res.frame.triangles,
+        "setup_interval": cfg.timing.setup_interval,
+        "setup_queue": cfg.timing.setup_queue,
+        "row_interval": cfg.timing.row_interval,
+        "cycles_per_pixel": res.cycles.to_dict()["per_pixel"],
+        "bound_by": res.cycles.bound_by,
     }
     if point.synth:
         from .synth import synthesise

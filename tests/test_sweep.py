@@ -237,3 +237,23 @@ def test_an_interrupted_sweep_stops_its_workers(monkeypatch):
         sweep.run_sweep(pts, jobs=2, progress=interrupt)
     assert time.monotonic() - t0 < 60
     assert multiprocessing.active_children() == []
+
+
+def test_the_setup_grid_prices_the_setups_pace_on_the_dense_scene(tmp_path, monkeypatch):
+    """``--grid setup`` on ``dense`` (one to four pixels a triangle): with a
+    base that lets triangles overlap in setup (24 in flight, a row a cycle),
+    a slower interval or fewer triangles in flight cost cycles, and the
+    frame goes from bound by the pixels to bound by the setup."""
+    monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
+    base = tmp_path / "fast.toml"
+    base.write_text("[timing]\nsetup_interval = 2\nsetup_queue = 24\nrow_interval = 1\n")
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--scenes", "dense", "--grid", "setup", "--config", str(base),
+                 "--out", str(out), "-q"]) == 0
+    rows = {r["point"]: r for r in json.loads((out / "sweep.json").read_text())["rows"]}
+    assert rows["base"]["bound_by"] == "pixels" and rows["base"]["cycles_per_pixel"] < 2
+    by_interval = [rows[p]["cycles"] for p in ("base", "setup_interval=4", "setup_interval=8")]
+    by_queue = [rows[p]["cycles"] for p in ("base", "setup_queue=16", "setup_queue=8")]
+    assert by_interval == sorted(by_interval) and by_queue == sorted(by_queue)
+    assert rows["setup_interval=8"]["bound_by"] == rows["setup_queue=8"]["bound_by"] == "setup"
+    assert "setup_queue" in (out / "report.md").read_text()
