@@ -384,7 +384,7 @@ def test_example_scenes_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
     assert rep["scene"]["name"] == "icosahedron"
     assert main(["run", "teapot", "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "examples: icosahedron, normals" in err[0]
+    assert len(err) == 1 and "examples: dense, icosahedron, normals" in err[0]
     assert not (tmp_path / "bad").exists()
     # a mistyped path is not taken for the example of its last part's name
     missing = tmp_path / "nowhere" / "vase"
