@@ -346,7 +346,8 @@ def main(argv=None) -> int:
     print("| mutant | file | what it breaks | verdict | caught by |")
     print("|---|---|---|---|---|")
     for m, v, d, _ in rows:
-        print(f"| {m.name} | `{m.path}` | {m.why} | {v} | {d.split(' - ')[0]} |")
+        caught = d.split(" - ")[0].removeprefix("FAILED ").removeprefix("ERROR ")
+        print(f"| {m.name} | `{m.path}` | {m.why} | {v} | {caught} |")
     print()
     print(f"{killed} of {len(rows)} killed" + (f"; survived: {', '.join(survived)}"
                                                  if survived else ""))

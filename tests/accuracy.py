@@ -42,9 +42,10 @@ TERMS = ("quantisation", "approximation", "increment", "setup_formula", "start_s
 #: relative margin of the record. The figures are deterministic (integers
 #: against float64, whose reordering moves an angle by ~1e-12 relative), so
 #: the margin is not noise: it is the smallest change worth failing on. 2 %
-#: is below every accuracy regression of bench/mutants.py (the least, output
-#: rounding truncated, moves the default scene's mean quantisation error by
-#: +40 %), and above the 1e-12 that reordering float64 work may move it.
+#: is far below the accuracy regressions of bench/mutants.py (output
+#: rounding truncated, one of the smallest, moves the default scene's mean
+#: quantisation error by +84 %), and far above the 1e-12 that reordering
+#: float64 work may move it.
 MARGIN = 0.02
 
 #: the recorded figures
