@@ -66,15 +66,16 @@ class ScreenTriangles:
         """(T, 3, 2) int64 vertex coordinates on the subpixel grid (half up)."""
         return np.floor(self.verts * (1 << subpixel_bits) + 0.5).astype(np.int64)
 
-    def covering(self, subpixel_bits: int) -> tuple[ScreenTriangles, int]:
+    def covering(self, subpixel_bits: int, raster=None) -> tuple[ScreenTriangles, int]:
         """The stream without its triangles that cover no pixel centre on
         screen (in order), and how many went. Such a triangle would only
         take a setup slot (and step spans off screen): the pipeline's output
-        is the same without it."""
+        is the same without it. ``raster``: the stream's own, if already
+        rasterised (:class:`~arcshade.model.raster.Raster`)."""
         from .raster import rasterise
 
-        r = rasterise(self.quantised_verts(subpixel_bits), self.width, self.height,
-                      subpixel_bits)
+        r = raster if raster is not None else rasterise(
+            self.quantised_verts(subpixel_bits), self.width, self.height, subpixel_bits)
         pixels = np.bincount(r.tri, weights=r.x1 - r.x0, minlength=len(self.verts))
         keep = pixels > 0
         if keep.all():

@@ -217,8 +217,11 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth, sb)
     # a triangle that covers no pixel centre takes no setup slot: the front
     # end drops it before the pipeline (the RTL is fed the same stream)
-    scene, no_pixels = scene.covering(sb)
     frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width, scene.height, sb)
+    scene, no_pixels = scene.covering(sb, frame.raster)
+    if no_pixels:  # the stream without them: its own frame
+        frame = Frame.build(scene.quantised_verts(sb), scene.normals, scene.width,
+                            scene.height, sb)
     progress.done("raster")
     if gouraud:  # the front end shades the vertices; the pipeline interpolates that
         vectors = vertex_intensities(scene.normals, lighting)

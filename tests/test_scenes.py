@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.meshes import BUILTIN
 from arcshade.model.obj import load_obj
@@ -281,11 +280,11 @@ def test_a_scene_runs_as_the_frame_of_its_stream(tmp_path):
     from arcshade.model.config import PipelineConfig
 
     tris, _ = screen_triangles(load_scene(Path("scenes/normals.toml")))
-    f = Frame.build(tris.quantised_verts(4), tris.normals, tris.width, tris.height, 4)
+    f = frame_of(tris)
     gold = golden(f, PipelineConfig())
     kept, dropped = tris.covering(4)
     assert dropped > 0  # slivers between pixel centres, on the torus's rim
-    fk = Frame.build(kept.quantised_verts(4), kept.normals, kept.width, kept.height, 4)
+    fk = frame_of(kept)
     out = tmp_path / "o"
     assert main(["run", "scenes/normals.toml", "--out", str(out), "-q"]) == 0
     with np.load(out / "pixels.npz") as z:
