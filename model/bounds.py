@@ -55,6 +55,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .plotting import pyplot
+
 __all__ = [
     "delta_rad",
     "delta_deg",
@@ -290,13 +292,6 @@ def corrected_span_error_deg(psi, m):
 # figures
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def paper_figures(out_dir) -> dict[str, float]:
@@ -317,7 +312,7 @@ def paper_figures(out_dir) -> dict[str, float]:
         ``formula1_span_error_{30,40}_deg_m256`` and
         ``corrected_span_error_{30,40}_deg_m256`` (signed, degrees).
     """
-    plt = _plt()
+    plt = pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from .algorithm import float_method
 from .bounds import dcos_rel, delta_rad
+from .concurrent import concurrently, concurrently_by_key
 from .config import PipelineConfig, SetupFormula, StartStep
 from .geometry import Frame
 from .golden import GoldenResult
@@ -78,24 +79,26 @@ def error_budget(
     if algo is None:
         algo = float_method(frame, m)
     row, x = algo.row, algo.x
-    fixed = gold.normals(cfg)
-    ref = ideal_equal_angle(frame, row, x)
-    phong = classic_phong(frame, row, x)
     exact = dataclasses.replace(m, setup=SetupFormula.EXACT, start=StartStep.EXACT)
-    v_incr = float_method(frame, exact).values
-    v_setup = float_method(frame, dataclasses.replace(m, start=StartStep.EXACT)).values
-
-    errors = {
-        "approximation": angle_deg(algo.values, ref),
-        "increment": angle_deg(v_incr, ref),
-        "setup_formula": angle_deg(v_setup, v_incr),
-        "start_step": angle_deg(algo.values, v_setup),
-        "quantisation": angle_deg(fixed, algo.values),
-        "total": angle_deg(fixed, ref),
-        "vs_phong": angle_deg(fixed, phong),
-        "reference_vs_phong": angle_deg(ref, phong),
+    fixed, ref, phong, v_incr, v_setup = concurrently(
+        lambda: gold.normals(cfg),
+        lambda: ideal_equal_angle(frame, row, x),
+        lambda: classic_phong(frame, row, x),
+        lambda: float_method(frame, exact).values,
+        lambda: float_method(frame, dataclasses.replace(m, start=StartStep.EXACT)).values,
+    )
+    pairs = {
+        "approximation": (algo.values, ref),
+        "increment": (v_incr, ref),
+        "setup_formula": (v_setup, v_incr),
+        "start_step": (algo.values, v_setup),
+        "quantisation": (fixed, algo.values),
+        "total": (fixed, ref),
+        "vs_phong": (fixed, phong),
+        "reference_vs_phong": (ref, phong),
     }
-    stats = {k: angle_stats(v, frame, row, x) for k, v in errors.items()}
+    errors = concurrently_by_key(angle_deg, pairs)
+    stats = concurrently_by_key(angle_stats, {k: (v, frame, row, x) for k, v in errors.items()})
     summary = {
         "approximation": {
             **stats["approximation"],

@@ -80,6 +80,12 @@ class CycleReport:
     def per_pixel(self) -> float:
         return self.total / self.pixels if self.pixels else float("nan")
 
+    def total_at(self, latency_change: int) -> int:
+        """The frame's cycles were every pixel ``latency_change`` cycles
+        later out of the pipeline (another shading unit): the schedule up to
+        the span unit is the same, so the last pixel moves by as much."""
+        return self.total + latency_change if self.pixels else self.total
+
     def to_dict(self) -> dict:
         return {
             "total": self.total,

@@ -29,7 +29,9 @@ ignored. Every problem is reported as
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,6 +46,9 @@ _IGNORED = {"vt", "vp", "o", "g", "usemtl", "mtllib", "l", "p"}
 #: the default crease angle (``[mesh] crease_deg``): faces around a vertex
 #: whose normals differ by more than this do not smooth into each other
 CREASE_DEG = 60.0
+
+#: numbers that :func:`float` or :func:`int` reads and numpy does not
+_NOT_DECIMAL = "xX_("
 
 #: smoothing group of faces before any ``s`` record, and of ``s off``
 _NO_GROUP, _FLAT = -1, 0
@@ -153,14 +158,28 @@ def _index(path, lineno, text, count, what):
     return i - 1 if i > 0 else count + i
 
 
-def load_obj(path: str | Path, crease_deg: float = CREASE_DEG) -> Mesh:
-    """Read an OBJ file as a :class:`~arcshade.model.meshes.Mesh`; faces
-    without normals get :func:`smooth_normals` with ``crease_deg``."""
-    path = Path(path)
-    text = read_input(path)
+class _Records(NamedTuple):
+    """An OBJ file's records: positions ``(V, 3)``, normals ``(N, 3)`` and
+    each normal's line ``(N,)``; per triangle of the fans, vertex and normal
+    indices ``(F, 3)`` (from 0; normal ``-1``: none given), its face's line
+    ``(F,)``, the polygon corners it takes ``(F, 3)`` (from 1) and its
+    smoothing group ``(F,)``."""
+
+    pos: np.ndarray
+    nrm: np.ndarray
+    nrm_lines: np.ndarray
+    faces: np.ndarray
+    fnorm: np.ndarray
+    lines: np.ndarray
+    corners: np.ndarray
+    groups: np.ndarray
+
+
+def _read_checked(path: Path, text: str) -> _Records:
+    """The records of ``text``, line by line, each checked: the first
+    problem raises :class:`InputError` naming its line."""
     pos, nrm, faces, fnorm = [], [], [], []
     nrm_lines, lines, corners, groups = [], [], [], []  # per vn, per triangle
-    any_without = False
     group = _NO_GROUP
     for lineno, line in enumerate(text.splitlines(), 1):
         words = line.split("#", 1)[0].split()
@@ -198,7 +217,6 @@ def load_obj(path: str | Path, crease_deg: float = CREASE_DEG) -> Mesh:
             if (min(ni) < 0) != (max(ni) < 0):
                 raise InputError(f"{path}: line {lineno}: face gives normals for some "
                                  "vertices and not others")
-            any_without |= ni[0] < 0
             for k in range(1, len(vi) - 1):  # fan
                 faces.append([vi[0], vi[k], vi[k + 1]])
                 fnorm.append([ni[0], ni[k], ni[k + 1]])
@@ -209,17 +227,189 @@ def load_obj(path: str | Path, crease_deg: float = CREASE_DEG) -> Mesh:
             raise InputError(f"{path}: line {lineno}: unknown record {shown(kind)}")
     if not faces:
         raise InputError(f"{path}: no faces (an OBJ mesh needs f records)")
-    p = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
-    f = np.asarray(faces, dtype=np.int64)
-    fn = np.asarray(fnorm, dtype=np.int64)
-    n = np.asarray(nrm, dtype=np.float64).reshape(-1, 3)
+    return _Records(
+        np.asarray(pos, dtype=np.float64).reshape(-1, 3),
+        np.asarray(nrm, dtype=np.float64).reshape(-1, 3),
+        np.asarray(nrm_lines, dtype=np.int64),
+        np.asarray(faces, dtype=np.int64).reshape(-1, 3),
+        np.asarray(fnorm, dtype=np.int64).reshape(-1, 3),
+        np.asarray(lines, dtype=np.int64),
+        np.asarray(corners, dtype=np.int64).reshape(-1, 3),
+        np.asarray(groups, dtype=np.int64))
+
+
+def _numbers(text: str, dtype, count: int) -> np.ndarray | None:
+    """``count`` numbers of ``text`` (whitespace between them), or None
+    where it does not hold exactly so many that :func:`float` or
+    :func:`int` would read."""
+    if any(c in text for c in _NOT_DECIMAL):  # hexadecimal, digit separators, nan(...)
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a text read short is the count's to catch
+        try:
+            out = np.fromstring(text, dtype=dtype, sep=" ")
+        except ValueError:
+            return None
+    return out if out.size == count else None
+
+
+def _slashes(joined: str, count: int) -> np.ndarray | None:
+    """``(count,)`` the slashes in each whitespace-separated token of
+    ``joined``, or None where it does not split into ``count`` tokens at
+    spaces and tabs (other whitespace: the tokens are split one by one)."""
+    b = np.frombuffer(joined.encode(), dtype=np.uint8)
+    gap = (b == 32) | (b == 9)
+    start = ~gap
+    start[1:] &= gap[:-1]
+    token = np.cumsum(start) - 1
+    if token.size == 0 or token[-1] + 1 != count:
+        return None
+    return np.bincount(token[(b == 47) & ~gap], minlength=count)
+
+
+def _face_tokens(joined: str, count: int):
+    """The ``count`` face tokens of ``joined`` (the face records' text, one
+    string): vertex indices, normal indices (0 where none) and whether each
+    token gives a normal, ``(count,)`` each; None where a token is not an
+    index, or not ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``."""
+    per = _slashes(joined, count)
+    none, no_n = np.zeros(count, dtype=np.int64), np.zeros(count, dtype=bool)
+    if per is not None and (per == 0).all():
+        vi = _numbers(joined, np.int64, count)
+        return None if vi is None else (vi, none, no_n)
+    if per is not None and (per == 2).all():
+        # v/vt/vn or v//vn (an empty vt reads as 0; an empty vn leaves a
+        # number short)
+        fields = _numbers(joined.replace("//", "/0/").replace("/", " "), np.int64, 3 * count)
+        if fields is None:
+            return None
+        fields = fields.reshape(-1, 3)
+        return fields[:, 0], fields[:, 2], np.ones(count, dtype=bool)
+    if per is not None and (per == 1).all():  # v/vt
+        fields = _numbers(joined.replace("/", " "), np.int64, 2 * count)
+        return None if fields is None else (fields[::2], none, no_n)
+    # a mixture: token by token
+    parts = [t.split("/") for t in joined.split()]
+    if any(len(q) > 3 for q in parts) or any(not q[0] for q in parts):
+        return None
+    try:
+        vi = np.array([q[0] for q in parts], dtype=np.int64)
+        ni = np.array([q[2] if len(q) == 3 and q[2] else "0" for q in parts], dtype=np.int64)
+    except ValueError:
+        return None
+    return vi, ni, np.array([len(q) == 3 and q[2] != "" for q in parts])
+
+
+def _read_fast(text: str) -> _Records | None:
+    """The records of ``text`` a file at a time: each kind of record parsed
+    as one array. Equal to :func:`_read_checked` on every file it accepts;
+    None for any file with a problem (which that function then names)."""
+    lines = text.splitlines()
+    if "#" in text:
+        lines = [line.split("#", 1)[0] for line in lines]
+    whole = "\n".join(lines)
+    if "\t" in whole or "\n " in whole or whole.startswith(" "):
+        heads = [line.split(None, 1) for line in lines]
+        heads = [(h[0], h[1] if len(h) > 1 else "") if h else ("", "") for h in heads]
+    else:  # each record's kind is the line's start up to its first space
+        heads = [line.partition(" ")[::2] for line in lines]
+    kinds = np.array([h[0] for h in heads])
+    if not np.isin(kinds, ["", "v", "vn", "s", "f", *_IGNORED]).all():
+        return None
+
+    def records(kind):
+        """The lines of ``kind``, and their text after it, one string, if
+        every one has three words after it (else None)."""
+        at = np.flatnonzero(kinds == kind)
+        rests = [heads[i][1] for i in at]
+        if any(len(r.split()) != 3 for r in rests):
+            return at, None
+        return at, " ".join(rests)
+
+    xyz = {}
+    for kind in ("v", "vn"):
+        at, body = records(kind)
+        if body is None:  # extra numbers (v x y z w, colours), or too few
+            words = [lines[i].split()[1:] for i in at]
+            if any(len(w) < 3 for w in words):
+                return None
+            body = " ".join(" ".join(w[:3]) for w in words)
+        values = _numbers(body, np.float64, 3 * at.size)
+        if values is None or not np.isfinite(values).all():
+            return None
+        xyz[kind] = (values.reshape(-1, 3), at)
+    (pos, v_at), (nrm, vn_at) = xyz["v"], xyz["vn"]
+    # the smoothing group in force at each line: the latest s record's
+    s_at = np.flatnonzero(kinds == "s")
+    s_values = [_NO_GROUP]
+    for i in s_at:
+        word = lines[i].split()[1:2]
+        word = word[0].lower() if word else ""
+        if word in ("off", "0"):
+            s_values.append(_FLAT)
+        elif word.isdigit():
+            s_values.append(int(word))
+        else:
+            return None
+    f_at, body = records("f")
+    if f_at.size == 0:
+        return None
+    group = np.asarray(s_values, dtype=np.int64)[np.searchsorted(s_at, f_at)]
+    if body is None:  # polygons
+        size = np.array([len(lines[i].split()) - 1 for i in f_at], dtype=np.int64)
+        if size.min() < 3:
+            return None
+        body = " ".join(heads[i][1] for i in f_at)
+    else:
+        size = np.full(f_at.size, 3, dtype=np.int64)
+    parsed = _face_tokens(body, int(size.sum()))
+    if parsed is None:
+        return None
+    vi, ni, with_n = parsed
+    poly = np.repeat(np.arange(size.size), size)
+
+    def resolve(i, at, records, valid):
+        # positive indices from 1, negative back from the latest record;
+        # either within the records so far
+        count = np.searchsorted(records, at)[poly]  # records before the face's line
+        ok = (i != 0) & (-count <= i) & (i <= count)
+        return np.where(i > 0, i - 1, count + i), bool(ok[valid].all())
+
+    vi, ok_v = resolve(vi, f_at, v_at, np.ones(vi.size, dtype=bool))
+    ni, ok_n = resolve(ni, f_at, vn_at, with_n)
+    mixed = np.bitwise_or.reduceat(with_n, np.cumsum(size) - size) != \
+        np.bitwise_and.reduceat(with_n, np.cumsum(size) - size)
+    if not (ok_v and ok_n) or mixed.any():
+        return None
+    ni = np.where(with_n, ni, -1)
+    # fans: (0, k, k + 1) for k = 1 .. size - 2 of each polygon
+    tris = size - 2
+    face_poly = np.repeat(np.arange(size.size), tris)
+    k = np.arange(face_poly.size) - np.repeat(np.cumsum(tris) - tris, tris) + 1
+    first = (np.cumsum(size) - size)[face_poly]
+    corner = np.stack([first, first + k, first + k + 1], axis=1)
+    return _Records(pos, nrm, vn_at + 1, vi[corner], ni[corner], f_at[face_poly] + 1,
+                    np.stack([np.ones_like(k), k + 1, k + 2], axis=1), group[face_poly])
+
+
+def load_obj(path: str | Path, crease_deg: float = CREASE_DEG) -> Mesh:
+    """Read an OBJ file as a :class:`~arcshade.model.meshes.Mesh`; faces
+    without normals get :func:`smooth_normals` with ``crease_deg``. Files
+    are read a record kind at a time; a file with a problem is read again
+    line by line, which names the problem's line."""
+    path = Path(path)
+    text = read_input(path)
+    rec = _read_fast(text) or _read_checked(path, text)
+    p, f, fn, n = rec.pos, rec.faces, rec.fnorm, rec.nrm
+    nrm_lines, groups = rec.nrm_lines.tolist(), rec.groups
+    any_without = bool((fn[:, 0] < 0).any())
     if any_without:
         without = fn[:, 0] < 0
         base = len(n)
         if len(n) == len(p):  # one vn per v: the vertex's own
             fn = np.where(fn < 0, f, fn)
         else:  # per corner, as modellers make them: a normal of its own each
-            made = smooth_normals(p, f[without], np.asarray(groups)[without],
+            made = smooth_normals(p, f[without], groups[without],
                                   crease_deg).reshape(-1, 3)
             # a face of no area whose vertices have no other face: no normal
             # at all; it covers no pixel, so any unit vector serves
@@ -229,14 +419,13 @@ def load_obj(path: str | Path, crease_deg: float = CREASE_DEG) -> Mesh:
     # the length without overflow (components up to 1e308)
     big = np.abs(n).max(axis=1, initial=0.0)
     length = big * np.linalg.norm(n / np.where(big > 0, big, 1.0)[:, None], axis=1)
-    used = np.unique(fn)
+    used = np.flatnonzero(np.bincount(fn.ravel(), minlength=len(n)))
     bad = used[length[used] < 1e-12]
     if bad.size:
         raise InputError(f"{path}: line {nrm_lines[bad[0]]}: normal {int(bad[0]) + 1}: "
                          "zero length"
-                         if bad[0] < len(nrm) else
-                         f"{path}: vertex {int(bad[0] - len(nrm)) + 1}: no normal (its faces "
+                         if bad[0] < len(rec.nrm) else
+                         f"{path}: vertex {int(bad[0] - len(rec.nrm)) + 1}: no normal (its faces "
                          "have no area)")
     n = n / np.where(length > 0, length, 1.0)[:, None]
-    return Mesh(p, n, f, fn, str(path), np.asarray(lines, dtype=np.int64),
-                np.asarray(corners, dtype=np.int64).reshape(-1, 3))
+    return Mesh(p, n, f, fn, str(path), rec.lines, rec.corners)

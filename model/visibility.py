@@ -47,14 +47,20 @@ def visible(frame: Frame, depth, row, x) -> np.ndarray:
     pixel, as a stream without depth is drawn in order."""
     r = frame.raster
     pid = r.y[row].astype(np.int64) * r.width + x
-    idx = np.arange(pid.size)
+    out = np.ones(pid.size, dtype=bool)
+    # only positions that more than one pixel takes need the depth test
+    # (none, in a closed mesh with its back faces culled)
+    contested = np.flatnonzero(np.bincount(pid, minlength=r.width * r.height)[pid] > 1)
+    if contested.size == 0:
+        return out
+    cid = pid[contested]
     if depth is None:
-        key = -idx.astype(np.float64)
+        key = -contested.astype(np.float64)
     else:
-        key = pixel_depth(frame, depth, row, x)
-    order = np.lexsort((idx, key, pid))
+        key = pixel_depth(frame, depth, row[contested], x[contested])
+    order = np.lexsort((contested, key, cid))
     first = np.ones(order.size, dtype=bool)
-    first[1:] = pid[order][1:] != pid[order][:-1]
-    out = np.zeros(pid.size, dtype=bool)
-    out[order[first]] = True
+    first[1:] = cid[order][1:] != cid[order][:-1]
+    out[contested] = False
+    out[contested[order[first]]] = True
     return out

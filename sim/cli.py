@@ -174,7 +174,8 @@ def _cmd_run(args) -> int:
         screen_triangles,
     )
 
-    from .run import RUN_FILES, Progress, simulate, summary_lines, write_run
+    from .progress import Bar, Progress
+    from .run import RUN_FILES, simulate, summary_lines, write_run
 
     cfg = PipelineConfig.load(args.config) if args.config else None
     front_end = None
@@ -208,14 +209,13 @@ def _cmd_run(args) -> int:
         scene = default_scene(size)
     cfg = cfg if cfg is not None else PipelineConfig()
     progress = Progress(args.quiet)
+    progress.expect(*([args.sim] if args.sim != "golden" else []), "images")
     res = simulate(scene, cfg, progress, args.effects)
     res.front_end = front_end
     if args.sim != "golden":
         from .cosim import run_rtl
 
-        def say(text):
-            if not args.quiet:
-                print(f"    {text}", file=sys.stderr, flush=True)
+        say = progress.say
 
         if args.sim == "pysim":
             # about 30 s to compile, then some 15 cycles per second on a busy frame
@@ -228,12 +228,21 @@ def _cmd_run(args) -> int:
             say(f"RTL in cocotb + Icarus Verilog: {res.cycles.total} cycles to run, about "
                 f"{res.cycles.total / 3 / 60:.0f} min (use a small --triangles file)")
         sb = cfg.formats.subpixel_bits
-        co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.vertex_vectors,
-                     res.cfg, res.gold, res.cycles, progress=say)
+        # on a terminal a bar over the simulated cycles, else a line now and then
+        bar = None if args.quiet else Bar(args.sim, res.cycles.total, after_s=0.0)
+        on_cycle = (lambda c, n: bar.update(c, f"cycle {c}, {n} pixels")) \
+            if bar is not None and bar.enabled else None
+        try:
+            co = run_rtl(args.sim, res.frame, res.scene.quantised_verts(sb), res.vertex_vectors,
+                         res.cfg, res.gold, res.cycles, progress=say, on_cycle=on_cycle)
+        finally:
+            if bar is not None:
+                bar.clear()
         progress.done(args.sim)
         res.sim = {"name": args.sim, "cycle_exact": co.cycle_exact}
         res.rtl = co
     report = write_run(res, args.out, progress, extra)
+    progress.close()
     if not args.quiet:
         for line in summary_lines(report):
             print(line)

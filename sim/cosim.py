@@ -76,7 +76,8 @@ SIMULATORS = ("pysim", "icarus", "verilator")
 
 def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: GoldenResult,
             cycles: CycleReport, *, ready: float = 1.0, seed: int = 0,
-            vcd: Path | None = None, progress=None, corrupt: int | None = None) -> CosimResult:
+            vcd: Path | None = None, progress=None, on_cycle=None,
+            corrupt: int | None = None) -> CosimResult:
     """The pipeline's RTL in simulator ``sim`` (one of :data:`SIMULATORS`)
     on ``frame``'s stream, compared with the golden model; ``verts``,
     ``normals`` the frame's input (subpixel integers and float normals,
@@ -85,6 +86,8 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
     ready : probability that the output is ready in a cycle (backpressure)
     vcd : pysim only, write a waveform
     progress : called with a line of text on long steps
+    on_cycle : pysim only, called as ``on_cycle(cycle, pixels)`` every
+        2 000 cycles, in place of ``progress``'s line (for a bar)
     corrupt : flip the low bit of this expected pixel's last column (its
         intensity, or its last lane), to show that the comparison can fail
     """
@@ -104,7 +107,9 @@ def run_rtl(sim: str, frame: Frame, verts, normals, cfg: PipelineConfig, gold: G
         from .pysim import run_stream
 
         def tick(c, n):
-            if progress is not None:
+            if on_cycle is not None:
+                on_cycle(c, n)
+            elif progress is not None:
                 progress(f"cycle {c} of {cycles.total}: {n} pixels")
 
         run = run_stream(Pipeline(cfg, width, height), recs, ready=ready, seed=seed,

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from arcshade.model.algorithm import float_method
 from arcshade.model.budget import Budget, error_budget
+from arcshade.model.concurrent import concurrently
 from arcshade.model.config import Interpolation, PipelineConfig
 from arcshade.model.cycles import CycleReport, cycle_model, output_latency
 from arcshade.model.effects import (
@@ -47,25 +46,10 @@ from .outputs import (
     write_json,
     write_npz,
 )
+from .progress import Progress
 
 __all__ = ["Progress", "RUN_FILES", "RunResult", "simulate", "write_run"]
 
-
-
-class Progress:
-    """Stage-by-stage progress on stderr (silent when ``quiet``)."""
-
-    def __init__(self, quiet: bool = False):
-        self.quiet = quiet
-        self.times: dict[str, float] = {}
-        self._t = time.perf_counter()
-
-    def done(self, stage: str) -> None:
-        now = time.perf_counter()
-        self.times[stage] = round(now - self._t, 6)
-        self._t = now
-        if not self.quiet:
-            print(f"  {stage:<12} {self.times[stage]:8.3f} s", file=sys.stderr, flush=True)
 
 
 @dataclass
@@ -214,6 +198,9 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     gouraud = cfg.method.interpolation is Interpolation.GOURAUD
     cfg = cfg.replace(effects=fx)
     sb = cfg.formats.subpixel_bits
+    progress.expect("raster", "golden", *(
+        ("reference",) if gouraud else
+        ("float" if fx.lanes is LaneMode.NORMAL else "normals", "budget")), "cycles", first=True)
     scene, split = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth, sb)
     # a triangle that covers no pixel centre takes no setup slot: the front
     # end drops it before the pipeline (the RTL is fed the same stream)
@@ -253,22 +240,22 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     progress.done("golden")
     if fx.lanes is LaneMode.NORMAL:
         gold_n, cfg_n = gold, cfg
-    else:
+        algo = float_method(frame, cfg.method)
+        progress.done("float")
+    else:  # the analysis run of the normal lanes, beside the float64 algorithm
         cfg_n = cfg.replace(effects=Effects())
-        gold_n = golden(frame, cfg_n)
+        gold_n, algo = concurrently(lambda: golden(frame, cfg_n),
+                                    lambda: float_method(frame, cfg.method))
         progress.done("normals")
-    algo = float_method(frame, cfg.method)
-    progress.done("float")
     budget = error_budget(frame, cfg_n, gold_n, algo)
     progress.done("budget")
     cycles = cycle_model(frame, cfg.timing, output_latency(cfg))
     progress.done("cycles")
     full = effects_for(scene, PipelineConfig(), "all")
     report = _effects_report(fx, full, split, effects == "all")
-    # against the full set: its lanes, and its cycles (the shading unit's
-    # stages differ; the cycle model replays them in milliseconds)
-    full_cycles = cycles.total if full == fx else \
-        cycle_model(frame, cfg.timing, output_latency(cfg.replace(effects=full))).total
+    # against the full set: its lanes, and its cycles (only the shading
+    # unit's stages differ)
+    full_cycles = cycles.total_at(output_latency(cfg.replace(effects=full)) - output_latency(cfg))
     report["vs_all"] = {"lanes": full.lane_count, "units": full.units,
                         "cycles": full_cycles, "cycles_saved": full_cycles - cycles.total}
     return RunResult(scene, cfg, frame, gold, budget, cycles, times=progress.times,

@@ -483,9 +483,9 @@ def _error(r) -> float:
 def _plot(path: Path, rows: list[dict], scene: str) -> None:
     """Error against time per frame and against area, each panel's own
     Pareto front drawn and ringed."""
-    from .outputs import _plt
+    from arcshade.model.plotting import pyplot
 
-    plt = _plt()
+    plt = pyplot()
     rows = [r for r in rows if r["error_max_deg"] is not None]  # Gouraud: no normals
     synth = all("frame_us" in r for r in rows)
     err = np.array([r["error_max_deg"] for r in rows])

@@ -106,6 +106,18 @@ def test_queue_depth_one_stalls_the_row_unit():
     assert c.total == 78
 
 
+def test_a_later_shading_unit_delays_the_frame_by_its_latency():
+    """The shading unit's latency only delays each pixel: the replay with
+    it equals the replay without it, moved by as much."""
+    f = frame_of(default_scene(64))
+    timing = PipelineConfig().timing
+    base = cycle_model(f, timing)
+    for extra in (1, 7):
+        later = cycle_model(f, timing, extra)
+        assert later.total == base.total_at(extra) == base.total + extra
+        np.testing.assert_array_equal(later.pixel_cycle, base.pixel_cycle + extra)
+
+
 def test_default_scene_meets_the_throughput_target():
     """At most 1.10 cycles per shaded pixel on the default scene."""
     c = cycle_model(frame_of(default_scene()), PipelineConfig().timing)

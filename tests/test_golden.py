@@ -149,3 +149,17 @@ def test_impossible_word_lengths_are_refused():
         PipelineConfig().replace(formats={"coef_bits": 40})
     with pytest.raises(ConfigError, match="lookahead"):
         PipelineConfig().replace(method={"lookahead": 3})
+
+
+def test_distinct_rows_equal_numpy_unique():
+    """The reference's row grouping, in stream order or not."""
+    from arcshade.model.reference import _distinct
+
+    rng = np.random.default_rng(7)
+    for row in (np.sort(rng.integers(0, 50, 400)), rng.integers(0, 50, 400),
+                np.zeros(0, dtype=np.int64), np.array([3])):
+        rows, inverse = _distinct(row)
+        want_rows, want_inverse = np.unique(row, return_inverse=True)
+        np.testing.assert_array_equal(rows, want_rows)
+        np.testing.assert_array_equal(inverse, want_inverse)
+        np.testing.assert_array_equal(rows[inverse], row)

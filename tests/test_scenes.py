@@ -440,3 +440,28 @@ def test_an_obj_with_a_face_of_no_area_renders(tmp_path):
     assert main(["run", str(tmp_path / "s.toml"), "--out", str(out), "-q"]) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["front_end"]["degenerate"] == 1 and rep["pixels"] > 0
+
+
+@pytest.mark.parametrize("with_depth", [True, False])
+def test_the_depth_test_matches_a_pixel_by_pixel_reference(with_depth):
+    """Against a loop over the pixels: at each position the nearest pixel
+    wins (ties: the earlier pixel in the stream); without depths the last
+    one drawn wins."""
+    scene = _two_squares(True)
+    frame = frame_of(scene)
+    from arcshade.model.config import PipelineConfig
+    from arcshade.model.visibility import pixel_depth
+
+    interp = golden(frame, PipelineConfig()).interp
+    depth = scene.depth if with_depth else None
+    vis = visible(frame, depth, interp.row, interp.x)
+    y = frame.raster.y[interp.row]
+    z = pixel_depth(frame, scene.depth, interp.row, interp.x)
+    best: dict = {}
+    for i, pos in enumerate(zip(y.tolist(), interp.x.tolist(), strict=True)):
+        key = (z[i], i) if with_depth else (-i,)
+        if pos not in best or key < best[pos][0]:
+            best[pos] = (key, i)
+    want = np.zeros(vis.size, dtype=bool)
+    want[[i for _, i in best.values()]] = True
+    np.testing.assert_array_equal(vis, want)
