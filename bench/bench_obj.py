@@ -63,33 +63,35 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     cfg = PipelineConfig()
-    sb = cfg.formats.subpixel_bits
     with tempfile.TemporaryDirectory() as d:
         for normals in (True, False):
             path = Path(d) / f"torus{'_vn' if normals else ''}.obj"
             faces = torus_obj(path, 250, 200, normals)
-            text = read_input(path)
-            t_lines, _ = best(lambda: _read_checked(path, text), args.repeat)
-            t_load, _ = best(lambda: load_obj(path), args.repeat)
+            measure(path, faces, normals, cfg, args.repeat)
 
-            def front_end():
-                sc = obj_scene(path)
-                sc = dataclasses.replace(
-                    sc, camera=dataclasses.replace(sc.camera, width=1024, height=768))
-                scene, _ = screen_triangles(sc)
-                scene, _ = subdivide(scene, cfg.method.subdivide_below,
-                                     cfg.method.subdivide_depth, sb)
-                return scene.covering(sb)
 
-            t_all, (scene, dropped) = best(front_end, args.repeat)
-            what = "with vn" if normals else "without vn (normals made)"
-            print(f"{faces} faces, {what}: {len(scene.verts)} triangles kept, "
-                  f"{dropped} cover no pixel")
-            print(f"  records, line by line       {t_lines:7.3f} s")
-            print(f"  load_obj (file at a time)   {t_load:7.3f} s   "
-                  f"ratio line by line / load_obj {t_lines / t_load:5.2f}x")
-            print(f"  load and front end          {t_all:7.3f} s")
+def measure(path: Path, faces: int, normals: bool, cfg: PipelineConfig, repeat: int) -> None:
+    sb = cfg.formats.subpixel_bits
+    text = read_input(path)
+    t_lines, _ = best(lambda: _read_checked(path, text), repeat)
+    t_load, _ = best(lambda: load_obj(path), repeat)
 
+    def front_end():
+        sc = obj_scene(path)
+        sc = dataclasses.replace(sc, camera=dataclasses.replace(sc.camera, width=1024,
+                                                                height=768))
+        scene, _ = screen_triangles(sc)
+        scene, _ = subdivide(scene, cfg.method.subdivide_below, cfg.method.subdivide_depth, sb)
+        return scene.covering(sb)
+
+    t_all, (scene, dropped) = best(front_end, repeat)
+    what = "with vn" if normals else "without vn (normals made)"
+    print(f"{faces} faces, {what}: {len(scene.verts)} triangles kept, "
+          f"{dropped} cover no pixel")
+    print(f"  records, line by line       {t_lines:7.3f} s")
+    print(f"  load_obj (file at a time)   {t_load:7.3f} s   "
+          f"ratio line by line / load_obj {t_lines / t_load:5.2f}x")
+    print(f"  load and front end          {t_all:7.3f} s")
 
 if __name__ == "__main__":
     main()

@@ -86,7 +86,7 @@ def error_budget(
         lambda: classic_phong(frame, row, x),
         lambda: float_method(frame, exact).values,
         lambda: float_method(frame, dataclasses.replace(m, start=StartStep.EXACT)).values,
-    )
+        values=row.size)
     pairs = {
         "approximation": (algo.values, ref),
         "increment": (v_incr, ref),
@@ -97,8 +97,9 @@ def error_budget(
         "vs_phong": (fixed, phong),
         "reference_vs_phong": (ref, phong),
     }
-    errors = concurrently_by_key(angle_deg, pairs)
-    stats = concurrently_by_key(angle_stats, {k: (v, frame, row, x) for k, v in errors.items()})
+    errors = concurrently_by_key(angle_deg, pairs, values=row.size)
+    stats = concurrently_by_key(angle_stats, {k: (v, frame, row, x) for k, v in errors.items()},
+                                values=row.size)
     summary = {
         "approximation": {
             **stats["approximation"],

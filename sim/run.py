@@ -245,7 +245,8 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
     else:  # the analysis run of the normal lanes, beside the float64 algorithm
         cfg_n = cfg.replace(effects=Effects())
         gold_n, algo = concurrently(lambda: golden(frame, cfg_n),
-                                    lambda: float_method(frame, cfg.method))
+                                    lambda: float_method(frame, cfg.method),
+                                    values=int(frame.steps.sum()))
         progress.done("normals")
     budget = error_budget(frame, cfg_n, gold_n, algo)
     progress.done("budget")

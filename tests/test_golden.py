@@ -163,3 +163,30 @@ def test_distinct_rows_equal_numpy_unique():
         np.testing.assert_array_equal(rows, want_rows)
         np.testing.assert_array_equal(inverse, want_inverse)
         np.testing.assert_array_equal(rows[inverse], row)
+
+
+def test_passes_side_by_side_give_what_they_give_one_after_the_other(monkeypatch):
+    """The budget's passes on threads: the same floats as in turn, and a
+    pass's exception still raised."""
+    import arcshade.model.concurrent as conc
+    from arcshade.model.budget import error_budget
+    from arcshade.model.scene_file import default_scene
+
+    cfg = PipelineConfig()
+    frame = frame_of(default_scene(320))  # 65 000 pixels: above MIN_VALUES
+    gold = golden(frame, cfg)
+    assert gold.raw.shape[0] >= conc.MIN_VALUES
+    monkeypatch.setattr(conc, "WORKERS", 2)
+    side = error_budget(frame, cfg, gold)
+    monkeypatch.setattr(conc, "WORKERS", 1)
+    turn = error_budget(frame, cfg, gold)
+    assert side.summary == turn.summary
+    for k in side.errors:
+        np.testing.assert_array_equal(side.errors[k], turn.errors[k])
+    monkeypatch.setattr(conc, "WORKERS", 2)
+
+    def fails():
+        raise ValueError("pass failed")
+
+    with pytest.raises(ValueError, match="pass failed"):
+        conc.concurrently(lambda: 1, fails)
