@@ -81,7 +81,7 @@ class CycleReport:
         return self.total / self.pixels if self.pixels else float("nan")
 
     def total_at(self, latency_change: int) -> int:
-        """The frame's cycles were every pixel ``latency_change`` cycles
+        """The frame's cycles if every pixel were ``latency_change`` cycles
         later out of the pipeline (another shading unit): the schedule up to
         the span unit is the same, so the last pixel moves by as much."""
         return self.total + latency_change if self.pixels else self.total

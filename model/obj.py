@@ -42,12 +42,16 @@ __all__ = ["CREASE_DEG", "load_obj", "smooth_normals"]
 
 #: the records that carry no geometry the pipeline uses
 _IGNORED = {"vt", "vp", "o", "g", "usemtl", "mtllib", "l", "p"}
+#: every record kind a file may have ("": a blank line)
+_KINDS = {"", "v", "vn", "s", "f", *_IGNORED}
 
 #: the default crease angle (``[mesh] crease_deg``): faces around a vertex
 #: whose normals differ by more than this do not smooth into each other
 CREASE_DEG = 60.0
 
-#: numbers that :func:`float` or :func:`int` reads and numpy does not
+#: characters of numbers that numpy's reader and Python's read differently
+#: (digit separators, which Python takes; hexadecimal and ``nan(...)``,
+#: which it refuses): a file with them is read line by line
 _NOT_DECIMAL = "xX_("
 
 #: smoothing group of faces before any ``s`` record, and of ``s off``
@@ -195,7 +199,7 @@ def _read_checked(path: Path, text: str) -> _Records:
             word = args[0].lower() if args else ""
             if word in ("off", "0"):
                 group = _FLAT
-            elif word.isdigit():
+            elif word.isdecimal():
                 group = int(word)
             else:
                 got = shown(" ".join(args)) if args else "nothing"
@@ -245,11 +249,14 @@ def _numbers(text: str, dtype, count: int) -> np.ndarray | None:
     if any(c in text for c in _NOT_DECIMAL):  # hexadecimal, digit separators, nan(...)
         return None
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # a text read short is the count's to catch
+        # a text read short: an error in numpy 2, a warning before it
+        warnings.simplefilter("error")
         try:
             out = np.fromstring(text, dtype=dtype, sep=" ")
-        except ValueError:
+        except (ValueError, DeprecationWarning):
             return None
+    # an integer beyond int64 reads as its largest value: no index that large
+    # resolves, so such a file goes line by line too
     return out if out.size == count else None
 
 
@@ -295,7 +302,7 @@ def _face_tokens(joined: str, count: int):
     try:
         vi = np.array([q[0] for q in parts], dtype=np.int64)
         ni = np.array([q[2] if len(q) == 3 and q[2] else "0" for q in parts], dtype=np.int64)
-    except ValueError:
+    except (ValueError, OverflowError):  # not an index, or beyond any file's
         return None
     return vi, ni, np.array([len(q) == 3 and q[2] != "" for q in parts])
 
@@ -313,14 +320,19 @@ def _read_fast(text: str) -> _Records | None:
         heads = [(h[0], h[1] if len(h) > 1 else "") if h else ("", "") for h in heads]
     else:  # each record's kind is the line's start up to its first space
         heads = [line.partition(" ")[::2] for line in lines]
-    kinds = np.array([h[0] for h in heads])
-    if not np.isin(kinds, ["", "v", "vn", "s", "f", *_IGNORED]).all():
+    # kinds as Python strings: a numpy string array would drop trailing NULs
+    kinds = [h[0] for h in heads]
+    if not set(kinds) <= _KINDS:
         return None
+
+    def lines_of(kind):
+        return np.flatnonzero(np.fromiter((k == kind for k in kinds), dtype=bool,
+                                          count=len(kinds)))
 
     def records(kind):
         """The lines of ``kind``, and their text after it, one string, if
         every one has three words after it (else None)."""
-        at = np.flatnonzero(kinds == kind)
+        at = lines_of(kind)
         rests = [heads[i][1] for i in at]
         if any(len(r.split()) != 3 for r in rests):
             return at, None
@@ -340,14 +352,14 @@ def _read_fast(text: str) -> _Records | None:
         xyz[kind] = (values.reshape(-1, 3), at)
     (pos, v_at), (nrm, vn_at) = xyz["v"], xyz["vn"]
     # the smoothing group in force at each line: the latest s record's
-    s_at = np.flatnonzero(kinds == "s")
+    s_at = lines_of("s")
     s_values = [_NO_GROUP]
     for i in s_at:
         word = lines[i].split()[1:2]
         word = word[0].lower() if word else ""
         if word in ("off", "0"):
             s_values.append(_FLAT)
-        elif word.isdigit():
+        elif word.isdecimal():
             s_values.append(int(word))
         else:
             return None
@@ -366,19 +378,20 @@ def _read_fast(text: str) -> _Records | None:
     if parsed is None:
         return None
     vi, ni, with_n = parsed
-    poly = np.repeat(np.arange(size.size), size)
+    poly = np.repeat(np.arange(size.size), size)  # each token's polygon
+    first = np.cumsum(size) - size  # each polygon's first token
 
-    def resolve(i, at, records, valid):
-        # positive indices from 1, negative back from the latest record;
-        # either within the records so far
-        count = np.searchsorted(records, at)[poly]  # records before the face's line
-        ok = (i != 0) & (-count <= i) & (i <= count)
-        return np.where(i > 0, i - 1, count + i), bool(ok[valid].all())
+    def resolve(index, kind_at, used):
+        """Indices from 0 of the tokens' ``index`` into the records at
+        lines ``kind_at``: positive from 1, negative back from the latest;
+        and whether every ``used`` one is within the records so far."""
+        count = np.searchsorted(kind_at, f_at)[poly]  # records before the face's line
+        ok = (index != 0) & (-count <= index) & (index <= count)
+        return np.where(index > 0, index - 1, count + index), bool(ok[used].all())
 
-    vi, ok_v = resolve(vi, f_at, v_at, np.ones(vi.size, dtype=bool))
-    ni, ok_n = resolve(ni, f_at, vn_at, with_n)
-    mixed = np.bitwise_or.reduceat(with_n, np.cumsum(size) - size) != \
-        np.bitwise_and.reduceat(with_n, np.cumsum(size) - size)
+    vi, ok_v = resolve(vi, v_at, np.ones(vi.size, dtype=bool))
+    ni, ok_n = resolve(ni, vn_at, with_n)
+    mixed = np.bitwise_or.reduceat(with_n, first) != np.bitwise_and.reduceat(with_n, first)
     if not (ok_v and ok_n) or mixed.any():
         return None
     ni = np.where(with_n, ni, -1)
@@ -386,7 +399,7 @@ def _read_fast(text: str) -> _Records | None:
     tris = size - 2
     face_poly = np.repeat(np.arange(size.size), tris)
     k = np.arange(face_poly.size) - np.repeat(np.cumsum(tris) - tris, tris) + 1
-    first = (np.cumsum(size) - size)[face_poly]
+    first = first[face_poly]
     corner = np.stack([first, first + k, first + k + 1], axis=1)
     return _Records(pos, nrm, vn_at + 1, vi[corner], ni[corner], f_at[face_poly] + 1,
                     np.stack([np.ones_like(k), k + 1, k + 2], axis=1), group[face_poly])
@@ -402,9 +415,8 @@ def load_obj(path: str | Path, crease_deg: float = CREASE_DEG) -> Mesh:
     rec = _read_fast(text) or _read_checked(path, text)
     p, f, fn, n = rec.pos, rec.faces, rec.fnorm, rec.nrm
     nrm_lines, groups = rec.nrm_lines.tolist(), rec.groups
-    any_without = bool((fn[:, 0] < 0).any())
-    if any_without:
-        without = fn[:, 0] < 0
+    without = fn[:, 0] < 0
+    if without.any():
         base = len(n)
         if len(n) == len(p):  # one vn per v: the vertex's own
             fn = np.where(fn < 0, f, fn)

@@ -14,7 +14,10 @@ import numpy as np
 
 from .geometry import Frame
 
-__all__ = ["pixel_depth", "visible"]
+__all__ = ["COUNT_BELOW", "pixel_depth", "visible"]
+
+#: frames up to so many positions a pixel count their positions' pixels
+COUNT_BELOW = 16
 
 
 def pixel_depth(frame: Frame, depth, row, x) -> np.ndarray:
@@ -49,8 +52,15 @@ def visible(frame: Frame, depth, row, x) -> np.ndarray:
     pid = r.y[row].astype(np.int64) * r.width + x
     out = np.ones(pid.size, dtype=bool)
     # only positions that more than one pixel takes need the depth test
-    # (none, in a closed mesh with its back faces culled)
-    contested = np.flatnonzero(np.bincount(pid, minlength=r.width * r.height)[pid] > 1)
+    # (none, in a closed mesh with its back faces culled): counted per
+    # position where the frame is not much larger than its pixels, else
+    # found by sorting
+    if r.width * r.height <= COUNT_BELOW * max(pid.size, 1):
+        contested = np.flatnonzero(np.bincount(pid, minlength=r.width * r.height)[pid] > 1)
+    else:
+        ordered = np.sort(pid)
+        shared = ordered[1:][ordered[1:] == ordered[:-1]]
+        contested = np.flatnonzero(np.isin(pid, shared))
     if contested.size == 0:
         return out
     cid = pid[contested]

@@ -92,18 +92,40 @@ def colour(field: np.ndarray, top: float) -> np.ndarray:
 
 def _view(h: int, w: int) -> tuple[int, int]:
     """(pooling factor, scale factor) that show an ``h x w`` frame near
-    :data:`VIEW` pixels across."""
+    :data:`VIEW` pixels across: frames wider pooled, the rest (pooled or
+    not) scaled up by the nearest whole factor."""
     big = max(h, w)
-    return max(1, -(-big // VIEW)), max(1, VIEW // big)
+    f = max(1, -(-big // VIEW))
+    return f, max(1, round(VIEW / -(-big // f)))
 
 
 def _scaled(rgb: np.ndarray, s: int) -> np.ndarray:
     return rgb if s == 1 else np.repeat(np.repeat(rgb, s, axis=0), s, axis=1)
 
 
-def _colour_bar(draw, canvas, x0, y0, height, top, label, font):
-    """A vertical colour bar from 0 (bottom) to ``top`` at ``(x0, y0)``,
-    with ticks and its ``label`` turned on its side; returns its width."""
+#: the least height of a colour bar, so that its five ticks stay apart
+_BAR_MIN = 120
+
+
+def _width(text: str, font) -> int:
+    """How far ``text`` runs in ``font`` (the height of a label on its side)."""
+    return font.getbbox(text)[2] + 2
+
+
+def _text_height(font) -> int:
+    return font.getbbox("Ag")[3] + 4
+
+
+def _bar_size(top: float, label: str, font, height: int) -> tuple[int, int]:
+    """(width, height) of :func:`_colour_bar` beside a panel ``height`` tall."""
+    ticks = max(_width(f"{top * frac:.3g}", font) for frac in (0.0, 0.25, 0.5, 0.75, 1.0))
+    return _BAR + 12 + ticks + _text_height(font), max(height, _BAR_MIN, _width(label, font))
+
+
+def _colour_bar(canvas, x0, y0, height, top, label, font) -> None:
+    """A vertical colour bar ``height`` tall from 0 (bottom) to ``top`` at
+    ``(x0, y0)``, with ticks and its ``label`` turned on its side."""
+    draw = ImageDraw.Draw(canvas)
     ramp = INFERNO[np.round(np.linspace(255, 0, height)).astype(np.intp)]
     canvas.paste(Image.fromarray(np.repeat(ramp[:, None], _BAR, axis=1)), (x0, y0))
     draw.rectangle((x0, y0, x0 + _BAR - 1, y0 + height - 1), outline=_TEXT)
@@ -115,23 +137,17 @@ def _colour_bar(draw, canvas, x0, y0, height, top, label, font):
         box = draw.textbbox((0, 0), text, font=font)
         draw.text((x0 + _BAR + 7, y - (box[3] + box[1]) // 2), text, fill=_TEXT, font=font)
         widest = max(widest, box[2])
-    box = draw.textbbox((0, 0), label, font=font)
-    side = Image.new("RGB", (box[2] + 2, box[3] + 2), "white")
+    side = Image.new("RGB", (_width(label, font), _text_height(font)), "white")
     ImageDraw.Draw(side).text((0, 0), label, fill=_TEXT, font=font)
     side = side.rotate(90, expand=True)
-    x = x0 + _BAR + 12 + widest
-    canvas.paste(side, (x, y0 + max(0, (height - side.height) // 2)))
-    return x + side.width - x0
+    canvas.paste(side, (x0 + _BAR + 12 + widest, y0 + max(0, (height - side.height) // 2)))
 
 
-def _length(text: str, font) -> int:
-    """How far ``text`` runs in ``font``: the height of a label on its side."""
-    return font.getbbox(text)[2] + 2
-
-
-def _text_height(font) -> int:
-    box = font.getbbox("Ag")
-    return box[3] + 4
+def _top(values: np.ndarray, least: float) -> float:
+    """The colour scale's top: the largest finite value, at least ``least``
+    (and above zero)."""
+    top = float(np.nanmax(values)) if np.isfinite(values).any() else least
+    return top if top > 0 else 1.0
 
 
 def heatmap_figure(field: np.ndarray, title: str, label: str) -> np.ndarray:
@@ -142,29 +158,25 @@ def heatmap_figure(field: np.ndarray, title: str, label: str) -> np.ndarray:
     h, w = field.shape
     f, s = _view(h, w)
     pooled = pool(field, f, "max")
-    top = float(np.nanmax(pooled)) if np.isfinite(pooled).any() else 1.0
-    top = top if top > 0 else 1.0
+    top = _top(pooled, 1.0)
     panel = _scaled(colour(pooled, top), s)
     if f > 1:
         title += f" (max over {f}x{f} blocks)"
     big, small = _font(15), _font(12)
-    th = _text_height(big)
     note = f"{w} x {h} pixels, (0, 0) at the top left"
-    canvas = Image.new("RGB", (panel.shape[1] + 2 * _PAD + 160,
-                               max(panel.shape[0], _length(label, small)) + 2 * _PAD + th
-                               + _text_height(small)), "white")
+    ph, pw = panel.shape[:2]
+    bar_w, bar_h = _bar_size(top, label, small, ph)
+    y0 = _PAD // 2 + _text_height(big)
+    width = max(3 * _PAD + pw + bar_w, _width(title, big) + 2 * _PAD,
+                _width(note, small) + 2 * _PAD)
+    canvas = Image.new("RGB", (width, y0 + max(ph + _text_height(small), bar_h) + _PAD),
+                       "white")
     draw = ImageDraw.Draw(canvas)
     draw.text((_PAD, _PAD // 2), title, fill=_TEXT, font=big)
-    y0 = _PAD // 2 + th
     canvas.paste(Image.fromarray(panel), (_PAD, y0))
-    draw.text((_PAD, y0 + panel.shape[0] + 3), note, fill=_TEXT, font=small)
-    used = _colour_bar(draw, canvas, 2 * _PAD + panel.shape[1], y0, panel.shape[0], top,
-                       label, small)
-    return _crop(canvas, 3 * _PAD + panel.shape[1] + used)
-
-
-def _crop(canvas, width):
-    return np.asarray(canvas)[:, :min(width, canvas.width)].copy()
+    draw.text((_PAD, y0 + ph + 3), note, fill=_TEXT, font=small)
+    _colour_bar(canvas, 2 * _PAD + pw, y0, max(ph, _BAR_MIN), top, label, small)
+    return np.asarray(canvas).copy()
 
 
 def _as_rgb(img: np.ndarray) -> np.ndarray:
@@ -187,7 +199,7 @@ def compare_figure(shaded: np.ndarray, reference: np.ndarray, covered: np.ndarra
     h, w = covered.shape
     f, s = _view(h, w)
     pooled = pool(diff, f, "max")
-    top = max(1.0, float(np.nanmax(pooled)) if np.isfinite(pooled).any() else 1.0)
+    top = max(1.0, _top(pooled, 1.0))
     panels = [_scaled(_as_rgb(pool(img.astype(np.float64), f, "mean")), s)
               for img in (shaded, reference)]
     panels.append(_scaled(colour(pooled, top), s))
@@ -195,16 +207,18 @@ def compare_figure(shaded: np.ndarray, reference: np.ndarray, covered: np.ndarra
     if f > 1:
         names = [n + f" ({f}x{f} {'max' if i == 2 else 'mean'})" for i, n in enumerate(names)]
     big, small = _font(15), _font(12)
-    th, ph, pw = _text_height(big), panels[0].shape[0], panels[0].shape[1]
-    canvas = Image.new("RGB", (4 * _PAD + 3 * pw + 160,
-                               max(ph, _length("8-bit LSBs", small)) + 2 * _PAD + 2 * th), "white")
+    ph, pw = panels[0].shape[:2]
+    slot = max(pw, *(_width(n, small) for n in names))  # a panel's place, its name fits
+    label = "8-bit LSBs"
+    bar_w, bar_h = _bar_size(top, label, small, ph)
+    y0 = _PAD // 2 + 2 * _text_height(big)
+    width = max(_PAD + 3 * (slot + _PAD) + bar_w + _PAD, _width(title, big) + 2 * _PAD)
+    canvas = Image.new("RGB", (width, y0 + max(ph, bar_h) + _PAD), "white")
     draw = ImageDraw.Draw(canvas)
     draw.text((_PAD, _PAD // 2), title, fill=_TEXT, font=big)
-    y0 = _PAD // 2 + 2 * th
     for i, (panel, name) in enumerate(zip(panels, names, strict=True)):
-        x0 = _PAD + i * (pw + _PAD)
+        x0 = _PAD + i * (slot + _PAD)
         draw.text((x0, y0 - _text_height(small) - 2), name, fill=_TEXT, font=small)
         canvas.paste(Image.fromarray(panel), (x0, y0))
-    x_bar = 4 * _PAD + 3 * pw - _PAD
-    used = _colour_bar(draw, canvas, x_bar, y0, ph, top, "8-bit LSBs", small)
-    return _crop(canvas, x_bar + used + _PAD)
+    _colour_bar(canvas, _PAD + 3 * (slot + _PAD), y0, max(ph, _BAR_MIN), top, label, small)
+    return np.asarray(canvas).copy()

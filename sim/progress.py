@@ -2,13 +2,15 @@
 
 A run prints each stage's wall time as it finishes. On a terminal, a job
 that has lasted :data:`BAR_AFTER_S` seconds also shows a bar, one line
-redrawn in place below the stage lines: the run's stages done out of those
-planned, or an RTL simulation's cycles, with the time left at the rate so
-far. Output that is not a terminal (a log, a pipe) gets the lines only.
+redrawn in place below the stage lines, cut to the terminal's width: the
+run's stages done out of those planned (drawn as each ends), or the
+Amaranth simulator's cycles, with the time left at the rate so far. Output
+that is not a terminal (a log, a pipe) gets the lines only.
 """
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 
@@ -55,8 +57,11 @@ class Bar:
         frac = min(max(done, 0) / self.total, 1.0)
         full = round(frac * _WIDTH)
         left = f", about {elapsed * (1 - frac) / frac:.0f} s left" if 0 < frac < 1 else ""
-        self.stream.write(f"\r  {self.label} [{'#' * full}{'.' * (_WIDTH - full)}] "
-                          f"{100 * frac:3.0f}%  {note}  {elapsed:.0f} s{left}\x1b[K")
+        line = (f"  {self.label} [{'#' * full}{'.' * (_WIDTH - full)}] "
+                f"{100 * frac:3.0f}%  {note}  {elapsed:.0f} s{left}")
+        # one line of the terminal, or the next redraw would leave it behind
+        columns = shutil.get_terminal_size().columns
+        self.stream.write("\r" + line[:max(columns - 1, 1)] + "\x1b[K")
         self.stream.flush()
         self._drawn_at = now
 

@@ -318,3 +318,29 @@ def test_load_obj_is_the_same_mesh_either_way(tmp_path, monkeypatch):
     b = load_obj(path)
     for f in ("positions", "normals", "faces", "face_normals", "face_lines", "face_corners"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+_V3 = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    (_V3 + "f 1 2 3\n" + "\x00" * 16, "line 5: unknown record"),  # a file padded with NULs
+    ("v 0 0 0\nv\x00 1 0 0\nv 0 1 0\nf 1 2 3\n", "line 2: unknown record"),
+    (_V3 + "f 1 2 3.5\n", 'line 4: face: "3.5" is not an index'),  # the last token read short
+    (_V3 + "f 1 2/1 99999999999999999999\n", "vertex index 99999999999999999999 does not exist"),
+    (_V3 + "f 1 2 99999999999999999999\n", "vertex index 99999999999999999999 does not exist"),
+    (_V3 + "f 1 2 3\ns \u00b2\n", "line 5: s: expected a smoothing group number or off"),
+    ("f 1 2 3\ns \u00b2\n", "line 1: face: vertex index 1 does not exist (0 so far)"),
+])
+def test_files_the_fast_reader_must_leave_to_the_checked_one(text, message, tmp_path):
+    """Files on which a reader a file at a time could go wrong: NULs (which
+    numpy's strings drop), numbers read short (which numpy before 2.0 only
+    warns of), indices beyond int64, a superscript digit (a digit to
+    ``str.isdigit`` and not to ``int``). Each is refused in one line naming
+    its first problem."""
+    assert _read_fast(text) is None
+    path = tmp_path / "m.obj"
+    path.write_text(text)
+    with pytest.raises(InputError) as e:
+        load_obj(path)
+    assert str(e.value).startswith(f"{path}: ") and message in str(e.value)

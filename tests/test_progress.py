@@ -56,3 +56,14 @@ def test_quiet_progress_keeps_times_and_prints_nothing():
     p.say("x")
     p.close()
     assert log.getvalue() == "" and "golden" in p.times
+
+
+def test_the_bar_fits_the_terminal(monkeypatch):
+    import os
+    import shutil
+
+    monkeypatch.setattr(shutil, "get_terminal_size", lambda *a: os.terminal_size((40, 24)))
+    term = Terminal()
+    Bar("pysim", 100, term, after_s=0.0).update(50, "cycle 50 of 100, 40 pixels")
+    line = term.getvalue()
+    assert len(line.removeprefix("\r").removesuffix("\x1b[K")) == 39

@@ -442,16 +442,20 @@ def test_an_obj_with_a_face_of_no_area_renders(tmp_path):
     assert rep["front_end"]["degenerate"] == 1 and rep["pixels"] > 0
 
 
+@pytest.mark.parametrize("count_below", [16, 0], ids=["counted", "sorted"])
 @pytest.mark.parametrize("with_depth", [True, False])
-def test_the_depth_test_matches_a_pixel_by_pixel_reference(with_depth):
+def test_the_depth_test_matches_a_pixel_by_pixel_reference(with_depth, count_below,
+                                                           monkeypatch):
     """Against a loop over the pixels: at each position the nearest pixel
     wins (ties: the earlier pixel in the stream); without depths the last
     one drawn wins."""
     scene = _two_squares(True)
     frame = frame_of(scene)
+    import arcshade.model.visibility as visibility
     from arcshade.model.config import PipelineConfig
     from arcshade.model.visibility import pixel_depth
 
+    monkeypatch.setattr(visibility, "COUNT_BELOW", count_below)
     interp = golden(frame, PipelineConfig()).interp
     depth = scene.depth if with_depth else None
     vis = visible(frame, depth, interp.row, interp.x)
