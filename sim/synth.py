@@ -410,22 +410,56 @@ def run_flow(verilog: Path, top: str, speed: int, work: Path, say, mapper: str =
     if mapper == "abc":
         _yosys(verilog, top, work, abc9=False, say=say, tools=tools)
     seconds["yosys"] = round(time.perf_counter() - t, 1)
-    cells = _cells(json.loads((work / f"{top}.stat.json").read_text()))
-    if over_device(cells):
-        (work / f"{top}.flow.json").write_text(json.dumps(
-            {"seconds": seconds, "mapper": mapper, "over_capacity": True}))
-        (work / f"{top}.json").unlink()
+    if _refused(work, top, seconds, mapper):
         return
     t = time.perf_counter()
+    try:
+        _nextpnr(top, speed, work, say, router, tools, threads)
+    except SynthError as e:
+        if mapper != "abc9" or MULTIPLY_DRIVEN not in str(e):
+            raise
+        # Yosys 0.71's ABC9 can leave two flip-flops driving one net (seen on
+        # the wide span unit); the design has no such net, so map it again
+        # with classic ABC, and the record says so
+        say(f"nextpnr-ecp5 {top}: the ABC9 netlist has a net {MULTIPLY_DRIVEN}; "
+            "mapping with ABC")
+        mapper = "abc"
+        t = time.perf_counter()
+        _yosys(verilog, top, work, abc9=False, say=say, tools=tools)
+        seconds["yosys"] = round(seconds["yosys"] + time.perf_counter() - t, 1)
+        if _refused(work, top, seconds, mapper):
+            return
+        t = time.perf_counter()
+        _nextpnr(top, speed, work, say, router, tools, threads)
+    seconds["nextpnr"] = round(time.perf_counter() - t, 1)
+    (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))
+    (work / f"{top}.json").unlink()  # the netlist: large, and not needed again
+
+
+#: nextpnr's words for a net with two drivers
+MULTIPLY_DRIVEN = "is multiply driven"
+
+
+def _refused(work: Path, top: str, seconds: dict, mapper: str) -> bool:
+    """Where the mapped design needs more than the device has, record the
+    refusal (``over_capacity``) in place of nextpnr's run."""
+    cells = _cells(json.loads((work / f"{top}.stat.json").read_text()))
+    if not over_device(cells):
+        return False
+    (work / f"{top}.flow.json").write_text(json.dumps(
+        {"seconds": seconds, "mapper": mapper, "over_capacity": True}))
+    (work / f"{top}.json").unlink()
+    return True
+
+
+def _nextpnr(top: str, speed: int, work: Path, say, router: str, tools: str,
+             threads: int) -> None:
     say(f"nextpnr-ecp5 {top} (speed grade {speed}, {router})")
     _run(_tool("nextpnr-ecp5", tools, threads) + [
         DEVICE["nextpnr"], "--package", DEVICE["package"], "--speed", str(speed),
         "--json", f"{top}.json", "--freq", str(TARGET_MHZ), "--timing-allow-fail",
         "--seed", str(NEXTPNR_SEED), "--router", router, "--report", f"{top}.report.json",
     ], work, work / f"{top}.nextpnr.log", "nextpnr-ecp5", say)
-    seconds["nextpnr"] = round(time.perf_counter() - t, 1)
-    (work / f"{top}.flow.json").write_text(json.dumps({"seconds": seconds, "mapper": mapper}))
-    (work / f"{top}.json").unlink()  # the netlist: large, and not needed again
 
 
 def read_flow(work: Path, top: str) -> FlowResult:

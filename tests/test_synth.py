@@ -478,3 +478,37 @@ def test_a_mapped_design_over_the_device_block_ram_is_refused_without_nextpnr(
                 r"so it cannot be placed; nextpnr was not run \(yosys took \d+ (s|min) with ABC;")
     assert int(m.group(1)) >= 1
     assert not (tmp_path / "o").exists()
+
+
+def test_a_netlist_with_a_net_driven_twice_is_mapped_again_with_abc(tmp_path, monkeypatch):
+    """Where nextpnr finds a net that two cells drive in ABC9's netlist (the
+    design has none: a defect of the mapper, seen with Yosys 0.71 on the
+    wide span unit), the flow maps the design again with classic ABC and
+    the record says so; any other nextpnr failure is the run's."""
+    calls = []
+
+    def yosys(verilog, top, work, abc9, say=None, tools="auto"):
+        calls.append(("yosys", abc9))
+        (work / f"{top}.json").write_text("{}")
+
+    def nextpnr(top, speed, work, say, router, tools, threads):
+        calls.append(("nextpnr",))
+        if calls.count(("nextpnr",)) == 1:
+            raise synth.SynthError("nextpnr-ecp5 failed: Net 'dut.d[3]' is multiply driven by "
+                                   "cell ports dut.d_FF_1.Q and dut.d_FF_2.Q")
+
+    monkeypatch.setattr(synth, "_yosys", yosys)
+    monkeypatch.setattr(synth, "_nextpnr", nextpnr)
+    monkeypatch.setattr(synth, "_refused", lambda *a: False)
+    said = []
+    synth.run_flow(tmp_path / "d.v", "design", 6, tmp_path, said.append)
+    assert calls == [("yosys", True), ("nextpnr",), ("yosys", False), ("nextpnr",)]
+    assert json.loads((tmp_path / "design.flow.json").read_text())["mapper"] == "abc"
+    assert any(synth.MULTIPLY_DRIVEN in line for line in said)
+
+    def broken(*a, **k):
+        raise synth.SynthError("nextpnr-ecp5 failed: no placement found")
+
+    monkeypatch.setattr(synth, "_nextpnr", broken)
+    with pytest.raises(synth.SynthError, match="no placement"):
+        synth.run_flow(tmp_path / "d.v", "design", 6, tmp_path, said.append)
