@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from arcshade.model.errors import read_input
 from arcshade.model.obj import _read_checked, load_obj
 from arcshade.model.scene_file import obj_scene, screen_triangles
 from arcshade.model.subdivide import subdivide
+from bench_model import best  # the same best-of-n timing (bench/ is on the path)
 
 
 def torus_obj(path: Path, nu: int, nv: int, normals: bool) -> int:
@@ -47,15 +47,6 @@ def torus_obj(path: Path, nu: int, nv: int, normals: bool) -> int:
         lines += [f"f {a} {b} {c}" for a, b, c in f]
     path.write_text("\n".join(lines) + "\n")
     return len(f)
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return min(times), out
 
 
 def main():
