@@ -1,0 +1,373 @@
+"""A scheduled operation graph as logic: shared units under a static
+schedule."""
+
+from __future__ import annotations
+
+from amaranth.hdl import Cat, Const, Module, Mux, Shape, Signal, Value, signed, unsigned
+from amaranth.lib import data, stream, wiring
+from amaranth.lib.wiring import In, Out
+from arcshade.model.fixed import Rounding
+from arcshade.model.opgraph import Node
+
+from .fixed import resize, shift_round
+from .scaled import bit_length
+from .schedule import LEVELS_PER_CYCLE, Schedule, chunks, iterations, operand_widths
+
+__all__ = ["ScheduledUnit", "node_shape"]
+
+
+def node_shape(n: Node) -> Shape:
+    """The word of a node: as wide as its range needs."""
+    return signed(n.width) if n.signed else unsigned(n.width)
+
+
+def _extend(v: Value, width: int, to_signed: bool) -> Value:
+    """``v`` as a ``width``-bit word, signed or not (the value unchanged)."""
+    v = Value.cast(v)
+    if to_signed and not v.shape().signed:
+        v = Cat(v, Const(0, 1)).as_signed()
+    out = Signal(signed(width) if to_signed else unsigned(width))
+    return out.eq(v), out
+
+
+class ScheduledUnit(wiring.Component):
+    """The logic of a :class:`~arcshade.hdl.schedule.Schedule`: one run of
+    its graph at a time, on the units it binds.
+
+    A run starts with the transfer on ``i``, which latches the inputs; its
+    cycles ``0 .. length - 1`` follow, a one-hot phase register enabling each
+    cycle's registers; the outputs are then offered on ``o`` until taken.
+    The next run may start in the cycle that takes them: runs are
+    :attr:`~arcshade.hdl.schedule.Schedule.interval` cycles apart at best,
+    and ``o`` holds the outputs, from registers, from ``length + 1`` cycles
+    after the input transfer.
+
+    Parameters
+    ----------
+    sched : Schedule
+
+    Members
+    -------
+    i : ``In(stream.Signature(StructLayout))``, a field per graph input
+    o : ``Out(stream.Signature(StructLayout))``, a field per graph output
+    """
+
+    def __init__(self, sched: Schedule):
+        self.sched = sched
+        g = sched.graph
+        self.in_layout = data.StructLayout({k: node_shape(n) for k, n in g.inputs.items()})
+        self.out_layout = data.StructLayout({k: node_shape(n) for k, n in g.outputs.items()})
+        super().__init__({"i": In(stream.Signature(self.in_layout)),
+                          "o": Out(stream.Signature(self.out_layout))})
+
+    def elaborate(self, platform):
+        m = Module()
+        sched = self.sched
+        length = max(sched.length, 1)
+
+        # -- control ---------------------------------------------------------
+        phase = Signal(length)  # bit c: cycle c of the run
+        full = Signal()  # the outputs wait on `o`
+        take = Signal()
+        busy = phase.any()
+        m.d.comb += take.eq(self.i.valid & ~busy & (~full | self.o.ready))
+        m.d.comb += [self.i.ready.eq(take), self.o.valid.eq(full)]
+        m.d.sync += phase.eq(Cat(take, phase[:-1]))
+        with m.If(phase[-1]):
+            m.d.sync += full.eq(1)
+        with m.Elif(self.o.ready):
+            m.d.sync += full.eq(0)
+        inputs = Signal(self.in_layout, reset_less=True)
+        with m.If(take):
+            m.d.sync += inputs.eq(self.i.payload)
+
+        self._m, self._phase = m, phase
+        self._comb: dict[int, Value] = {}
+        self._reg: dict[int, Value] = {}
+        live = sched.graph.live()
+        for n in live:  # a shared unit's result: a register of its own
+            if sched.slots[n.index].unit is not None:
+                reg = self._signal(n, "_r", reset_less=True)
+                self._comb[n.index] = self._reg[n.index] = reg
+        for n in live:
+            if n.op == "input":
+                v = Value.cast(inputs[n.params[0]])
+                self._comb[n.index] = self._reg[n.index] = v
+            elif n.op == "const":
+                self._comb[n.index] = self._reg[n.index] = Const(n.lo, node_shape(n))
+            elif n.kind == "wire":
+                self._wire(n)
+            elif n.kind == "alu":
+                self._alu(n)
+            elif n.kind == "shift":
+                self._shift(n)
+        units: dict = {}
+        for n in live:
+            unit = sched.slots[n.index].unit
+            if unit is not None:
+                units.setdefault(unit, []).append(n)
+        for (kind, _), nodes in units.items():
+            nodes.sort(key=lambda n: sched.slots[n.index].start)
+            if kind.startswith("mul"):
+                self._multiplier(nodes)
+            elif kind == "div":
+                self._divider(nodes)
+            else:
+                self._root(nodes)
+        for k, n in sched.graph.outputs.items():
+            m.d.comb += self.o.payload[k].eq(self._reg[n.index])
+        return m
+
+    # -- reading values ------------------------------------------------------
+    def view(self, n: Node, cycle: int) -> Value:
+        """``n``'s value as cycle ``cycle`` reads it: its logic in its own
+        cycle, its register after."""
+        return self._comb[n.index] if cycle == self.sched.slots[n.index].cycle \
+            else self._reg[n.index]
+
+    def _at(self, cycle: int) -> Value:
+        return self._phase[cycle]
+
+    def _signal(self, n: Node, suffix: str = "", reset_less: bool = False) -> Signal:
+        return Signal(node_shape(n), name=f"{n.name or n.op}{n.index}{suffix}",
+                      reset_less=reset_less)
+
+    def _registered(self, n: Node, comb: Value) -> None:
+        """``comb`` as ``n``'s value in its cycle, and its register after."""
+        m = self._m
+        c, r = self._signal(n), self._signal(n, "_r", reset_less=True)
+        m.d.comb += c.eq(comb)
+        with m.If(self._at(self.sched.slots[n.index].cycle)):
+            m.d.sync += r.eq(c)
+        self._comb[n.index], self._reg[n.index] = c, r
+
+    # -- each node's own logic -----------------------------------------------
+    def _expr(self, n: Node, args: list) -> Value:
+        op, p = n.op, n.params
+        a = args[0] if args else None
+        b = args[1] if len(args) > 1 else None
+        if op == "add":
+            return a + b
+        if op == "sub":
+            return a - b
+        if op == "neg":
+            return -a
+        if op == "lt":
+            return a < b
+        if op == "eq":
+            return a == b
+        if op == "mux":
+            return Mux(a, b, args[2])
+        if op == "min":
+            return Mux(a < b, a, b)
+        if op == "max":
+            return Mux(a < b, b, a)
+        if op == "bitlen":
+            return bit_length(self._m, a)
+        if op == "shr":
+            return shift_round(a, p[0], p[1])
+        if op == "shl":
+            return a << p[0]
+        if op == "bit":
+            return a[min(p[0], len(a) - 1)] if a.shape().signed or p[0] < len(a) else Const(0)
+        if op == "low":
+            return a.as_unsigned()[: p[0]]
+        raise ValueError(f"no logic for {op}")
+
+    def _wire(self, n: Node) -> None:
+        cycle = self.sched.slots[n.index].cycle
+        comb = self._signal(n)
+        self._m.d.comb += comb.eq(self._expr(n, [self.view(a, cycle) for a in n.args]))
+        reg = self._signal(n, "_r")  # wiring of the operands' registers
+        self._m.d.comb += reg.eq(self._expr(n, [self._reg[a.index] for a in n.args]))
+        self._comb[n.index], self._reg[n.index] = comb, reg
+
+    def _alu(self, n: Node) -> None:
+        cycle = self.sched.slots[n.index].cycle
+        self._registered(n, self._expr(n, [self.view(a, cycle) for a in n.args]))
+
+    def _shift(self, n: Node) -> None:
+        """Multiplexer stages of :data:`LEVELS_PER_CYCLE` bits of the
+        amount, each registered, then the rounding. A right shift by ``s``
+        shifts ``2 a`` and halves it rounded, so that ``s = 0`` needs no
+        case of its own; convergent rounding carries a sticky bit."""
+        m = self._m
+        slot = self.sched.slots[n.index]
+        a, s = n.args
+        rnd = n.params[0] if n.op == "shr_var" else Rounding.TRUNCATE
+        width = n.width + 2 if n.op == "shr_var" else n.params[0]
+        x = self.view(a, slot.start)
+        x = (x << 1) if n.op == "shr_var" else resize(x.as_unsigned(), width)
+        sticky = Const(0, 1)
+        amount_bits = max(s.hi.bit_length(), 1)
+        for j, lo in enumerate(range(0, amount_bits, LEVELS_PER_CYCLE)):
+            cycle = slot.start + j
+            amount = self.view(s, cycle)
+            chunk = amount[lo : min(lo + LEVELS_PER_CYCLE, amount_bits)]
+            if n.op == "shr_var":
+                moved = x >> (chunk << lo) if lo else x >> chunk
+                if rnd is Rounding.CONVERGENT:
+                    sticky = sticky | ((moved << (chunk << lo)) != x)
+            else:
+                moved = (x << (chunk << lo))[:width]
+            xr = Signal(Value.cast(x).shape(), name=f"{n.op}{n.index}_s{j}", reset_less=True)
+            sr = Signal(name=f"{n.op}{n.index}_sticky{j}", reset_less=True)
+            with m.If(self._at(cycle)):
+                m.d.sync += [xr.eq(moved), sr.eq(sticky)]
+            x, sticky = xr, sr
+        if n.op == "shl_var" or rnd is Rounding.TRUNCATE:
+            out = x >> 1 if n.op == "shr_var" else x
+        elif rnd is Rounding.HALF_UP:
+            out = (x + 1) >> 1
+        else:
+            q = x >> 1
+            out = q + (x[0] & (sticky | q[0]))
+        self._registered(n, out)
+
+    # -- shared units --------------------------------------------------------
+    def _select(self, name: str, terms, shape) -> Signal:
+        """A register of ``shape`` loaded, in each ``(cycle, value)`` of
+        ``terms``, with that value: an AND-OR multiplexer on the phase."""
+        m = self._m
+        picked = []
+        for cycle, value in terms:
+            st, w = _extend(value, shape.width, shape.signed)
+            m.d.comb += st
+            picked.append(Mux(self._at(cycle), w, 0))
+        reg = Signal(shape, name=name, reset_less=True)
+        acc = picked[0]
+        for p in picked[1:]:
+            acc = acc | p
+        m.d.sync += reg.eq(acc)
+        return reg
+
+    def _multiplier(self, nodes: list) -> None:
+        """Registered operands, registered 18 x 18 partial products, then a
+        registered adder level per halving; each product's register takes
+        the last level's sum in its cycle."""
+        m = self._m
+        sched = self.sched
+        sg = any(a.signed for a in nodes[0].args)
+        wa = max(operand_widths(n)[0] for n in nodes)
+        wb = max(operand_widths(n)[1] for n in nodes)
+        name = f"{sched.slots[nodes[0].index].unit[0]}_{sched.slots[nodes[0].index].unit[1]}"
+
+        def ordered(n):
+            x, y = n.args
+            wide_first = (x.width + (sg and not x.signed)) >= (y.width + (sg and not y.signed))
+            return (x, y) if wide_first else (y, x)
+
+        shape_a = signed(wa) if sg else unsigned(wa)
+        shape_b = signed(wb) if sg else unsigned(wb)
+        starts = [sched.slots[n.index].start for n in nodes]
+        opa = self._select(f"{name}_a", [(s, self.view(ordered(n)[0], s))
+                                         for s, n in zip(starts, nodes, strict=True)], shape_a)
+        opb = self._select(f"{name}_b", [(s, self.view(ordered(n)[1], s))
+                                         for s, n in zip(starts, nodes, strict=True)], shape_b)
+        wide = wa + wb
+        terms = []
+        for oa, ba, sa in chunks(wa, sg):
+            for ob, bb, sb in chunks(wb, sg):
+                pa = opa.as_unsigned()[oa : oa + ba]
+                pb = opb.as_unsigned()[ob : ob + bb]
+                prod = (pa.as_signed() if sa else pa) * (pb.as_signed() if sb else pb)
+                terms.append((prod, oa + ob))
+        if len(terms) == 1:
+            level = [terms[0][0]]
+        else:
+            level = []
+            for k, (prod, offset) in enumerate(terms):
+                r = Signal(signed(wide + 1) if sg else unsigned(wide), name=f"{name}_pp{k}",
+                           reset_less=True)
+                m.d.sync += r.eq(prod << offset)
+                level.append(r)
+            depth = 0
+            while len(level) > 2:
+                depth += 1
+                nxt = []
+                for k in range(0, len(level), 2):
+                    pair = level[k : k + 2]
+                    r = Signal(level[0].shape(), name=f"{name}_sum{depth}_{k // 2}",
+                               reset_less=True)
+                    m.d.sync += r.eq(sum(pair) if len(pair) == 2 else pair[0])
+                    nxt.append(r)
+                level = nxt
+        total = level[0] if len(level) == 1 else level[0] + level[1]
+        for n in nodes:
+            slot = sched.slots[n.index]
+            with m.If(self._at(slot.cycle - 1)):
+                m.d.sync += self._reg[n.index].eq(total)
+
+    def _divider(self, nodes: list) -> None:
+        """A restoring divider, a quotient bit a cycle: ``R`` the partial
+        remainder (below the divisor), ``Q`` the dividend's remaining bits
+        at its top and the quotient's at its bottom. A quotient of ``k``
+        bits starts from ``R = a >> k``, which is below the divisor because
+        ``a < b 2**k``."""
+        m = self._m
+        sched = self.sched
+        dw = max(n.args[1].width for n in nodes)
+        qw = max(iterations(n) for n in nodes)
+        unit = sched.slots[nodes[0].index].unit
+        name = f"{unit[0]}_{unit[1]}"
+        r = Signal(dw, name=f"{name}_r", reset_less=True)
+        q = Signal(qw, name=f"{name}_q", reset_less=True)
+        d = Signal(dw, name=f"{name}_d", reset_less=True)
+        t = Cat(q[-1], r)
+        diff = Signal(signed(dw + 2), name=f"{name}_diff")
+        m.d.comb += diff.eq(t - d)
+        ge = ~diff[-1]
+        r_next = Mux(ge, diff[:dw], t[:dw])
+        q_next = Cat(ge, q[:-1])
+        loads = []
+        for n in nodes:
+            slot = sched.slots[n.index]
+            k = iterations(n)
+            a = self.view(n.args[0], slot.start)
+            b = self.view(n.args[1], slot.start)
+            loads.append((slot.start, a.as_unsigned() >> k, (a.as_unsigned()[:k]) << (qw - k), b))
+            with m.If(self._at(slot.cycle - 1)):
+                m.d.sync += self._reg[n.index].eq(q_next[:k])
+        load = Signal(name=f"{name}_load")
+        m.d.comb += load.eq(Cat(*(self._at(s) for s, *_ in loads)).any())
+        with m.If(load):
+            for s, r0, q0, b in loads:
+                with m.If(self._at(s)):
+                    m.d.sync += [r.eq(r0), q.eq(q0), d.eq(b)]
+        with m.Else():
+            m.d.sync += [r.eq(r_next), q.eq(q_next)]
+
+    def _root(self, nodes: list) -> None:
+        """A restoring square root, a root bit a cycle: ``V`` the radicand's
+        remaining bit pairs at its top, ``R`` the remainder, ``X`` the root
+        so far (``floor(sqrt(v))`` as :func:`arcshade.model.fixed.isqrt`)."""
+        m = self._m
+        sched = self.sched
+        hw = max(iterations(n) for n in nodes)
+        unit = sched.slots[nodes[0].index].unit
+        name = f"{unit[0]}_{unit[1]}"
+        v = Signal(2 * hw, name=f"{name}_v", reset_less=True)
+        r = Signal(hw + 2, name=f"{name}_r", reset_less=True)
+        x = Signal(hw, name=f"{name}_x", reset_less=True)
+        rem = Cat(v[-2:], r)[: hw + 2]
+        trial = Cat(Const(1, 2), x)[: hw + 2]
+        diff = Signal(signed(hw + 3), name=f"{name}_diff")
+        m.d.comb += diff.eq(rem - trial)
+        ge = ~diff[-1]
+        x_next = Cat(ge, x)[:hw]
+        loads = []
+        for n in nodes:
+            slot = sched.slots[n.index]
+            h = iterations(n)
+            a = self.view(n.args[0], slot.start).as_unsigned()
+            loads.append((slot.start, a[: 2 * h] << (2 * (hw - h))))
+            with m.If(self._at(slot.cycle - 1)):
+                m.d.sync += self._reg[n.index].eq(x_next[:h])
+        load = Signal(name=f"{name}_load")
+        m.d.comb += load.eq(Cat(*(self._at(s) for s, _ in loads)).any())
+        with m.If(load):
+            for s, v0 in loads:
+                with m.If(self._at(s)):
+                    m.d.sync += [v.eq(v0), r.eq(0), x.eq(0)]
+        with m.Else():
+            m.d.sync += [v.eq(v << 2), r.eq(Mux(ge, diff, rem)), x.eq(x_next)]
