@@ -39,8 +39,8 @@ class ScheduledUnit(wiring.Component):
     cycle's registers; the outputs are then offered on ``o`` until taken.
     The next run may start in the cycle that takes them: runs are
     :attr:`~arcshade.hdl.schedule.Schedule.interval` cycles apart at best,
-    and ``o`` holds the outputs, from registers, from ``length + 1`` cycles
-    after the input transfer.
+    and ``o`` offers the outputs, from registers of their own, ``length +
+    1`` cycles after the input transfer.
 
     Parameters
     ----------
@@ -114,8 +114,13 @@ class ScheduledUnit(wiring.Component):
                 self._divider(nodes)
             else:
                 self._root(nodes)
-        for k, n in sched.graph.outputs.items():
-            m.d.comb += self.o.payload[k].eq(self._reg[n.index])
+        # the outputs, held in registers of their own from the run's last
+        # cycle: the next run may start in the cycle that takes them
+        out = Signal(self.out_layout, reset_less=True)
+        with m.If(phase[-1]):
+            m.d.sync += [out[k].eq(self.view(n, length - 1))
+                         for k, n in sched.graph.outputs.items()]
+        m.d.comb += self.o.payload.eq(out)
         return m
 
     # -- reading values ------------------------------------------------------
