@@ -33,6 +33,11 @@ shr        alu      ``a * 2**-k`` rounded, constant ``k``; ``wire`` when
                     truncating
 shl        wire     ``a * 2**k``, constant ``k``
 bit        wire     bit ``k`` of ``a``'s two's complement
+bound      wire     ``a`` in a word that holds ``lo .. hi``, where the
+                    designer knows it stays although the ranges of its
+                    operands cannot show it (a lane's tangent scaled by
+                    ``sin phi / |T|``); a value outside wraps, as in
+                    logic, and ``evaluate(check=True)`` refuses it
 low        wire     the low ``k`` bits of ``a`` (where the caller knows
                     the value fits: it names the width, which a range
                     cannot, as in ``v << s`` with ``s`` large only when
@@ -62,7 +67,7 @@ KINDS = {
     "input": "input", "const": "const",
     "add": "alu", "sub": "alu", "neg": "alu", "lt": "alu", "eq": "alu", "mux": "alu",
     "min": "alu", "max": "alu", "bitlen": "alu", "shr": "alu",
-    "shl": "wire", "bit": "wire", "low": "wire",
+    "shl": "wire", "bit": "wire", "low": "wire", "bound": "wire",
     "shr_var": "shift", "shl_var": "shift",
     "mul": "mul",
     "div": "iter", "isqrt": "iter",
@@ -169,6 +174,15 @@ class Node:
     def bit(self, k: int) -> Node:
         return self.graph.op("bit", self, params=(int(k),))
 
+    def within(self, lo: int, hi: int, name: str) -> Node:
+        """``self``, known by design to stay in ``lo .. hi`` (``name`` says
+        what it is, for :func:`evaluate`'s message where it does not)."""
+        if lo <= self.lo and self.hi <= hi:
+            return self
+        n = self.graph.op("bound", self, params=(int(lo), int(hi)))
+        n.name = n.name or name
+        return n
+
     def low(self, k: int) -> Node:
         """The low ``k`` bits, where the caller knows the value fits them."""
         if self.lo >= 0 and self.hi < (1 << k):
@@ -228,6 +242,9 @@ def _bounds(op: str, args, params) -> tuple[int, int]:
     if op == "neg":
         return -a.hi, -a.lo
     if op == "mul":
+        if a is b:  # a square
+            low = 0 if a.lo <= 0 <= a.hi else min(a.lo * a.lo, a.hi * a.hi)
+            return low, max(a.lo * a.lo, a.hi * a.hi)
         return _corners(lambda x, y: x * y, a, b)
     if op in ("lt", "eq", "bit"):
         return 0, 1
@@ -250,6 +267,8 @@ def _bounds(op: str, args, params) -> tuple[int, int]:
         return a.lo << params[0], a.hi << params[0]
     if op == "low":
         return 0, (1 << params[0]) - 1
+    if op == "bound":
+        return params[0], params[1]
     if op in ("shr_var", "shl_var"):
         if b.lo < 0 or b.hi > 62:
             raise GraphError(f"{op}: its shift {b!r} may leave 0 .. 62")
@@ -322,6 +341,8 @@ def _values(op: str, args, params):
         return a << params[0]
     if op == "low":
         return a & ((1 << params[0]) - 1)
+    if op == "bound":
+        return a
     if op == "shr_var":
         return shift_round(a, b, params[0])
     if op == "shl_var":
@@ -409,6 +430,15 @@ class Graph:
         return [n for n in self.nodes if n.index in seen]
 
 
+def _wrap(v, lo: int, hi: int):
+    """``v`` in the two's-complement word of ``lo .. hi``."""
+    signed_, bits = _width(lo, hi)
+    low = v & ((1 << bits) - 1) if bits < 64 else v
+    if signed_ and bits < 64:
+        low = np.where(low >= 1 << (bits - 1), low - (1 << bits), low)
+    return low
+
+
 def evaluate(graph: Graph, inputs: dict, check: bool = False) -> dict:
     """The graph's outputs for arrays of its inputs.
 
@@ -417,7 +447,8 @@ def evaluate(graph: Graph, inputs: dict, check: bool = False) -> dict:
     graph : Graph
     inputs : ``{name: int64 array}``, one per graph input, broadcastable
     check : also verify that every node's values lie in its range (a test
-        of the range analysis; costs a comparison per node)
+        of the range analysis, and of the designer's bounds; costs a
+        comparison per node)
 
     Returns
     -------
@@ -438,7 +469,12 @@ def evaluate(graph: Graph, inputs: dict, check: bool = False) -> dict:
         else:
             v = np.asarray(_values(n.op, [vals[a.index] for a in n.args], n.params),
                            dtype=np.int64)
-            if check and np.any((v < n.lo) | (v > n.hi)):
+            if n.op == "bound":
+                if check and np.any((v < n.lo) | (v > n.hi)):
+                    raise AssertionError(f"{n.name}: values {v.min()} .. {v.max()} outside "
+                                         f"the {n.lo} .. {n.hi} its word holds")
+                v = _wrap(v, n.lo, n.hi)
+            elif check and np.any((v < n.lo) | (v > n.hi)):
                 raise AssertionError(f"{n!r}: values {v.min()} .. {v.max()} outside its range")
         vals[n.index] = v
     return {name: vals[n.index] for name, n in graph.outputs.items()}
