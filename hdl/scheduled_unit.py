@@ -3,6 +3,8 @@ schedule."""
 
 from __future__ import annotations
 
+import re
+
 from amaranth.hdl import Cat, Const, Module, Mux, Shape, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
 from amaranth.lib.wiring import In, Out
@@ -134,8 +136,8 @@ class ScheduledUnit(wiring.Component):
         return self._phase[cycle]
 
     def _signal(self, n: Node, suffix: str = "", reset_less: bool = False) -> Signal:
-        return Signal(node_shape(n), name=f"{n.name or n.op}{n.index}{suffix}",
-                      reset_less=reset_less)
+        name = re.sub(r"\W", "_", n.name or n.op)
+        return Signal(node_shape(n), name=f"{name}{n.index}{suffix}", reset_less=reset_less)
 
     def _registered(self, n: Node, comb: Value) -> None:
         """``comb`` as ``n``'s value in its cycle, and its register after."""
@@ -177,6 +179,8 @@ class ScheduledUnit(wiring.Component):
             return a[min(p[0], len(a) - 1)] if a.shape().signed or p[0] < len(a) else Const(0)
         if op == "low":
             return a.as_unsigned()[: p[0]]
+        if op == "bound":  # the node's word: wider values wrap, as in the model
+            return a
         raise ValueError(f"no logic for {op}")
 
     def _wire(self, n: Node) -> None:

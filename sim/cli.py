@@ -99,7 +99,8 @@ def _parser() -> argparse.ArgumentParser:
                     "(default 6)")
     sy.add_argument("--block", default="pipeline",
                     help="pipeline (default), or one block: setup, rows, spans, pixels (the span "
-                    "unit and the units after it), shading")
+                    "unit and the units after it), shading, edge-setup (one edge's arc setup "
+                    "on shared units under a static schedule)")
     sy.add_argument("--width", type=int, default=256, help="screen width (default 256)")
     sy.add_argument("--height", type=int, default=256, help="screen height (default 256)")
     sy.add_argument("--out", metavar="DIR", type=Path, default=Path("out/synth"),

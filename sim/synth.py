@@ -42,10 +42,11 @@ MAPPERS = ("abc9", "abc")
 #: nextpnr's routers: router1 (its default), or router2
 ROUTERS = ("router1", "router2")
 #: the pipeline, or one of its blocks on its own
-BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading")
+BLOCKS = ("pipeline", "setup", "rows", "spans", "pixels", "shading", "edge-setup")
 #: the blocks, as messages name them
 BLOCK_NAMES = {"pipeline": "pipeline", "setup": "triangle setup", "rows": "row unit",
-               "spans": "span unit", "pixels": "pixel units", "shading": "shading unit"}
+               "spans": "span unit", "pixels": "pixel units", "shading": "shading unit",
+               "edge-setup": "scheduled edge setup"}
 SPEEDS = (6, 7, 8)
 #: the clock constraint handed to nextpnr: above any reachable fmax, so that
 #: it optimises for speed and reports what it achieved
@@ -175,6 +176,16 @@ def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
         if not cfg.effects.shade:
             raise InputError("--block shading: the configuration's effects do not shade")
         return ShadingUnit(cfg)
+    if block == "edge-setup":  # one edge's arc setup on shared units (hdl/schedule.py)
+        from arcshade.hdl.schedule import schedule
+        from arcshade.hdl.scheduled_unit import ScheduledUnit
+        from arcshade.model.setup_graph import edge_graph
+
+        if cfg.method.linear:
+            raise InputError("--block edge-setup: the baselines' edges have no arc setup")
+        coord = cfg.formats.coord
+        return ScheduledUnit(schedule(edge_graph(cfg, cfg.formats.subpixel_bits,
+                                                 coord.max_int - coord.min_int)))
     raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
 
 

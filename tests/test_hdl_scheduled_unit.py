@@ -5,13 +5,11 @@ the schedule says, under backpressure."""
 from __future__ import annotations
 
 import dataclasses
-import random
 import shutil
 
 import numpy as np
 import pytest
 from amaranth.back import verilog
-from amaranth.sim import Simulator
 from arcshade.hdl.schedule import (
     BUDGET_NS,
     ScheduleError,
@@ -25,6 +23,8 @@ from arcshade.hdl.scheduled_unit import ScheduledUnit
 from arcshade.model.fixed import Rounding
 from arcshade.model.opgraph import Graph, ScaledNode, bitlen, div, evaluate, isqrt_of, mux
 from arcshade.sim.verilog import LINT_WAIVERS
+
+from .rtl_util import mismatches, run_unit
 
 pytestmark = pytest.mark.rtl
 
@@ -141,52 +141,6 @@ def test_check_refuses_a_broken_schedule(graph):
     with pytest.raises(ScheduleError, match="not one of the units"):
         corrupted(sched, divide.index, unit=("div", 5)).check()
     assert isinstance(s[divide.index], Slot)
-
-
-def run_unit(sched, cases: dict, count: int, seed: int):
-    """Drive ``count`` runs through the unit, cycle by cycle, with random
-    stalls on both streams: the outputs, and the cycles of each run's input
-    transfer and of its outputs' first offer."""
-    g = sched.graph
-    dut = ScheduledUnit(sched)
-    got = {k: [] for k in g.outputs}
-    starts, offered = [], []
-    rnd = random.Random(seed)
-
-    async def bench(ctx):
-        fed = cycle = 0
-        waiting = False  # an offer seen, not yet taken
-        while len(offered) < count or any(len(v) < count for v in got.values()):
-            valid = fed < count and rnd.random() < 0.7
-            if valid:
-                for k in g.inputs:
-                    ctx.set(dut.i.payload[k], int(cases[k][fed]))
-            ctx.set(dut.i.valid, valid)
-            ready = rnd.random() < 0.6
-            ctx.set(dut.o.ready, ready)
-            if valid and ctx.get(dut.i.ready):
-                starts.append(cycle)
-                fed += 1
-            if ctx.get(dut.o.valid):
-                if not waiting:
-                    offered.append(cycle)
-                    waiting = True
-                if ready:
-                    for k in g.outputs:
-                        got[k].append(ctx.get(dut.o.payload[k]))
-                    waiting = False
-            await ctx.tick()
-            cycle += 1
-
-    sim = Simulator(dut)
-    sim.add_clock(1e-6)
-    sim.add_testbench(bench)
-    sim.run()
-    return {k: np.array(v) for k, v in got.items()}, starts, offered
-
-
-def mismatches(got: dict, want: dict) -> list:
-    return [k for k in want if not np.array_equal(got[k], want[k])]
 
 
 @pytest.mark.parametrize("units", UNITS[:2], ids=str)

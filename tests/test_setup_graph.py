@@ -54,3 +54,26 @@ def test_edge_graph_equals_the_golden_model(name):
         for k, v in want.items():
             assert np.array_equal(got[k], v[rows]), k
         evaluate(g, inputs)
+
+
+@pytest.mark.rtl
+def test_scheduled_edge_setup_gives_the_golden_models_words():
+    """The edge setup's graph, scheduled and built as logic, gives the
+    golden model's edge words for the default scene's edges that hold
+    rows, in the cycle its schedule says, under backpressure."""
+    from arcshade.hdl.schedule import schedule
+    from arcshade.model.scene_file import default_scene
+
+    from .rtl_util import mismatches, run_unit
+
+    cfg = CONFIGS["default"][0]
+    frame = frame_of(default_scene(), SUBPIXEL_BITS)
+    coord = cfg.formats.coord
+    sched = schedule(edge_graph(cfg, SUBPIXEL_BITS, coord.max_int - coord.min_int))
+    inputs, want = edge_cases(cfg, frame)
+    rows = np.flatnonzero(frame.edge_rows.reshape(-1) > 0)
+    pick = np.random.default_rng(3).choice(rows, size=12, replace=False)
+    got, starts, offered = run_unit(sched, {k: v[pick] for k, v in inputs.items()}, pick.size,
+                                    seed=5)
+    assert mismatches(got, {k: v[pick] for k, v in want.items()}) == []
+    assert [o - s for s, o in zip(starts, offered, strict=True)] == [sched.length + 1] * pick.size
