@@ -10,9 +10,9 @@ shared units:
   18 x 18 partial products a cycle later, and (for more than one) their sum
   a cycle after that; the product is read from the cycle after its register.
 * **dividers** and **roots** (``Units.dividers``, ``Units.roots``):
-  restoring digit recurrences, one quotient or root bit a cycle, busy from
-  the cycle they load their operands to their last bit; the result is read
-  from the cycle after.
+  restoring digit recurrences unrolled into a pipeline, a quotient or root
+  bit a stage, one operation started per cycle each; the result is read
+  from the cycle after its last bit.
 * **shifters**: a variable shift is a node's own, in stages of
   :data:`LEVELS_PER_CYCLE` multiplexer levels, then its rounding.
 
@@ -26,9 +26,13 @@ The delays are estimates of an ECP5 with its routing (a LUT level, a carry
 chain); nextpnr measures the result. They only have to rank paths and keep
 each cycle's logic within about one multiplier's period.
 
-A run takes :attr:`Schedule.length` cycles after its inputs are latched,
-and one run follows another every :attr:`Schedule.interval` cycles: the
-cycle model reads both (``docs/rtl.md``).
+A run takes :attr:`Schedule.length` cycles after its inputs are latched.
+Without an ``interval``, one run follows another once it is done
+(:attr:`Schedule.interval` is ``length + 1``). With one (a *modulo*
+schedule), a run may start every ``interval`` cycles while earlier runs
+are still going: each unit is reserved modulo the interval, so that runs
+started on the interval's grid never meet on a unit. The cycle model reads
+both figures (``docs/rtl.md``).
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from arcshade.model.opgraph import Graph, Node
 
 __all__ = ["Units", "Slot", "Schedule", "ScheduleError", "schedule", "delay_ns", "mul_class",
            "mul_tiles", "mul_latency", "operand_widths", "chunks", "unit_kind", "shift_stages",
-           "iterations", "LEVELS_PER_CYCLE", "BUDGET_NS"]
+           "iterations", "least_interval", "unit_uses", "LEVELS_PER_CYCLE", "BUDGET_NS"]
 
 #: a LUT level with the routing into it
 LUT_NS = 1.5
@@ -87,7 +91,7 @@ class Slot:
         from its register after it
     arrival_ns : the estimated delay into ``cycle`` at which it is formed
     unit : ``(kind, index)`` of a shared unit (:func:`unit_kind`), or None
-    busy : the cycles its unit is taken (``start`` alone for a multiplier)
+    busy : the cycles its unit is taken (its start: every unit is pipelined)
     """
 
     start: int
@@ -227,6 +231,8 @@ class Schedule:
     graph: Graph
     units: Units
     budget_ns: float
+    #: cycles between runs of a modulo schedule, or None
+    ii: int | None = None
     slots: dict = field(default_factory=dict)
 
     @property
@@ -236,7 +242,12 @@ class Schedule:
 
     @property
     def interval(self) -> int:
-        return self.length + 1
+        return self.ii if self.ii else self.length + 1
+
+    def slot_of(self, cycle: int) -> int:
+        """The reservation a unit's use in ``cycle`` takes: the cycle, or
+        its place in the interval of a modulo schedule."""
+        return cycle % self.ii if self.ii else cycle
 
     def bound(self, kind: str) -> dict:
         """``{unit index: [node, ...]}`` of one kind, in start order."""
@@ -286,7 +297,7 @@ class Schedule:
                 if s.unit is None or s.unit[0] != kind or s.unit[1] >= self.units.count(kind):
                     raise ScheduleError(f"{n!r}: bound to {s.unit}, not one of the units")
                 for c in s.busy:
-                    if taken.setdefault((s.unit, c), n.index) != n.index:
+                    if taken.setdefault((s.unit, self.slot_of(c)), n.index) != n.index:
                         raise ScheduleError(f"{n!r}: {s.unit} taken in cycle {c}")
             if s.arrival_ns > self.budget_ns:
                 raise ScheduleError(f"{n!r}: {s.arrival_ns:.1f} ns in one cycle, over "
@@ -314,12 +325,38 @@ def _priorities(graph: Graph, live) -> dict:
     return prio
 
 
-def schedule(graph: Graph, units: Units = Units(), budget_ns: float = BUDGET_NS) -> Schedule:
+def unit_uses(graph: Graph) -> dict:
+    """``{unit kind: operations}`` of the graph's live nodes."""
+    uses: dict = {}
+    for n in graph.live():
+        if n.kind in ("mul", "iter"):
+            uses[unit_kind(n)] = uses.get(unit_kind(n), 0) + 1
+    return uses
+
+
+def least_interval(graph: Graph, units: Units) -> int:
+    """The shortest interval a modulo schedule of ``graph`` on ``units``
+    can have: each unit takes one operation a cycle."""
+    return max([-(-count // units.count(kind)) for kind, count in unit_uses(graph).items()]
+               + [1])
+
+
+def schedule(graph: Graph, units: Units = Units(), budget_ns: float = BUDGET_NS,
+             interval: int | None = None) -> Schedule:
     """A list schedule of ``graph`` on ``units``: ready nodes in order of
     their longest path to an output, each in the first cycle whose operands
-    and unit allow it."""
-    sched = Schedule(graph, units, budget_ns)
+    and unit allow it; with ``interval``, a modulo schedule for a run every
+    ``interval`` cycles."""
+    if interval is not None and interval < 1:
+        raise ScheduleError(f"interval {interval}: runs need at least a cycle each")
+    sched = Schedule(graph, units, budget_ns, interval)
     live = graph.live()
+    if interval:
+        for kind, count in unit_uses(graph).items():
+            if count > units.count(kind) * interval:
+                raise ScheduleError(
+                    f"{count} operations on {kind} units every {interval} cycles need "
+                    f"{-(-count // interval)} of them; the units have {units.count(kind)}")
     prio = _priorities(graph, live)
     users: dict = {n.index: [] for n in live}
     waiting = {}
@@ -369,14 +406,9 @@ def _place(sched: Schedule, n: Node, taken: dict) -> Slot:
         raise ScheduleError(f"{n!r} needs a {kind} unit, and the units have none")
     c = first if reads(first) + MUX_NS <= budget else first + 1
     while True:
-        if n.kind == "mul":
-            busy = (c,)
-            cycle = c + mul_latency(n)
-        else:
-            busy = tuple(range(c, c + iterations(n) + 1))
-            cycle = c + iterations(n) + 1
+        cycle = c + (mul_latency(n) if n.kind == "mul" else iterations(n) + 1)
         for u in range(count):
-            if not taken.setdefault((kind, u), set()) & set(busy):
-                taken[(kind, u)] |= set(busy)
-                return Slot(c, cycle, 0.0, (kind, u), busy)
+            if sched.slot_of(c) not in taken.setdefault((kind, u), set()):
+                taken[(kind, u)].add(sched.slot_of(c))
+                return Slot(c, cycle, 0.0, (kind, u), (c,))
         c += 1

@@ -7,6 +7,7 @@ import re
 
 from amaranth.hdl import Cat, Const, Module, Mux, Shape, Signal, Value, signed, unsigned
 from amaranth.lib import data, stream, wiring
+from amaranth.lib.fifo import SyncFIFO
 from amaranth.lib.wiring import In, Out
 from arcshade.model.fixed import Rounding
 from arcshade.model.opgraph import Node
@@ -32,21 +33,46 @@ def _extend(v: Value, width: int, to_signed: bool) -> Value:
     return out.eq(v), out
 
 
+class _OneEntry(wiring.Component):
+    """A queue of one entry with :class:`~amaranth.lib.fifo.SyncFIFO`'s
+    ports (its memory would have no address bits)."""
+
+    def __init__(self, width: int):
+        super().__init__({"w_en": In(1), "w_data": In(width), "r_en": In(1),
+                          "r_rdy": Out(1), "r_data": Out(width)})
+
+    def elaborate(self, platform):
+        m = Module()
+        data_ = Signal.like(self.r_data, reset_less=True)
+        with m.If(self.w_en):
+            m.d.sync += [data_.eq(self.w_data), self.r_rdy.eq(1)]
+        with m.Elif(self.r_en):
+            m.d.sync += self.r_rdy.eq(0)
+        m.d.comb += self.r_data.eq(data_)
+        return m
+
+
 class ScheduledUnit(wiring.Component):
     """The logic of a :class:`~arcshade.hdl.schedule.Schedule`: one run of
     its graph at a time, on the units it binds.
 
     A run starts with the transfer on ``i``, which latches the inputs; its
-    cycles ``0 .. length - 1`` follow, a one-hot phase register enabling each
-    cycle's registers; the outputs are then offered on ``o`` until taken.
-    The next run may start in the cycle that takes them: runs are
-    :attr:`~arcshade.hdl.schedule.Schedule.interval` cycles apart at best,
-    and ``o`` offers the outputs, from registers of their own, ``length +
-    1`` cycles after the input transfer.
+    cycles ``0 .. length - 1`` follow, a shift register of the transfers
+    enabling each cycle's registers; the outputs then enter a queue of
+    ``queue`` entries, offered on ``o``, ``length + 1`` cycles after the
+    input transfer. A run starts only where the queue will have room for
+    it (the runs in flight and the entries queued never exceed it).
+
+    Without an interval a run starts once the one before has left its last
+    cycle: runs are ``length + 1`` cycles apart at best. With one (a modulo
+    schedule) a run may start on every ``interval``-th cycle from reset,
+    the earlier runs still in flight, each on the cycles of the interval's
+    grid that its units were reserved for.
 
     Parameters
     ----------
     sched : Schedule
+    queue : entries of the output queue
 
     Members
     -------
@@ -54,8 +80,11 @@ class ScheduledUnit(wiring.Component):
     o : ``Out(stream.Signature(StructLayout))``, a field per graph output
     """
 
-    def __init__(self, sched: Schedule):
+    def __init__(self, sched: Schedule, queue: int = 1):
+        if queue < 1:
+            raise ValueError(f"queue {queue}: the outputs need a place")
         self.sched = sched
+        self.queue = queue
         g = sched.graph
         self.in_layout = data.StructLayout({k: node_shape(n) for k, n in g.inputs.items()})
         self.out_layout = data.StructLayout({k: node_shape(n) for k, n in g.outputs.items()})
@@ -68,24 +97,45 @@ class ScheduledUnit(wiring.Component):
         length = max(sched.length, 1)
 
         # -- control ---------------------------------------------------------
-        phase = Signal(length)  # bit c: cycle c of the run
-        full = Signal()  # the outputs wait on `o`
+        # phase bit c: a run is in its cycle c (a shift register of the
+        # input transfers, as long as the latest cycle anything reads)
         take = Signal()
-        busy = phase.any()
-        m.d.comb += take.eq(self.i.valid & ~busy & (~full | self.o.ready))
-        m.d.comb += [self.i.ready.eq(take), self.o.valid.eq(full)]
-        m.d.sync += phase.eq(Cat(take, phase[:-1]))
-        with m.If(phase[-1]):
-            m.d.sync += full.eq(1)
-        with m.Elif(self.o.ready):
-            m.d.sync += full.eq(0)
+        self._m, self._take, self._phase = m, take, []
+        # a run in flight (one at a time without an interval): a register,
+        # not an OR of the phase bits, so that the handshake stays shallow
+        busy = Signal()
+        last = self._at(length - 1)
+        with m.If(take):
+            m.d.sync += busy.eq(1)
+        with m.Elif(last):
+            m.d.sync += busy.eq(0)
+        # the outputs' queue, and the runs it has room for: those in flight
+        # and those queued never exceed its depth
+        if self.queue > 1:
+            m.submodules.queue = queue = SyncFIFO(width=self.out_layout.size, depth=self.queue)
+        else:  # one entry: a register and its valid bit
+            queue = _OneEntry(self.out_layout.size)
+            m.submodules.queue = queue
+        credits = Signal(range(self.queue + 1), init=self.queue)
+        leave = self.o.valid & self.o.ready
+        room = (credits != 0) | leave
+        if sched.ii:  # runs start on the interval's grid, overlapping
+            grid = Signal(range(sched.ii))
+            m.d.sync += grid.eq(Mux(grid == sched.ii - 1, 0, grid + 1))
+            m.d.comb += take.eq(self.i.valid & (grid == 0) & room)
+        else:  # one run at a time
+            m.d.comb += take.eq(self.i.valid & ~busy & room)
+        m.d.sync += credits.eq(credits - take + leave)
+        m.d.comb += [self.i.ready.eq(take), self.o.valid.eq(queue.r_rdy),
+                     queue.r_en.eq(self.o.ready), self.o.payload.eq(queue.r_data)]
         inputs = Signal(self.in_layout, reset_less=True)
         with m.If(take):
             m.d.sync += inputs.eq(self.i.payload)
 
-        self._m, self._phase = m, phase
         self._comb: dict[int, Value] = {}
         self._reg: dict[int, Value] = {}
+        self._copies: dict[int, list] = {}
+        self._wires: dict[tuple, Value] = {}
         live = sched.graph.live()
         for n in live:  # a shared unit's result: a register of its own
             if sched.slots[n.index].unit is not None:
@@ -97,8 +147,6 @@ class ScheduledUnit(wiring.Component):
                 self._comb[n.index] = self._reg[n.index] = v
             elif n.op == "const":
                 self._comb[n.index] = self._reg[n.index] = Const(n.lo, node_shape(n))
-            elif n.kind == "wire":
-                self._wire(n)
             elif n.kind == "alu":
                 self._alu(n)
             elif n.kind == "shift":
@@ -116,23 +164,52 @@ class ScheduledUnit(wiring.Component):
                 self._divider(nodes)
             else:
                 self._root(nodes)
-        # the outputs, held in registers of their own from the run's last
-        # cycle: the next run may start in the cycle that takes them
-        out = Signal(self.out_layout, reset_less=True)
-        with m.If(phase[-1]):
-            m.d.sync += [out[k].eq(self.view(n, length - 1))
-                         for k, n in sched.graph.outputs.items()]
-        m.d.comb += self.o.payload.eq(out)
+        # the outputs, queued from the run's last cycle
+        out = Signal(self.out_layout)
+        m.d.comb += [out[k].eq(self.view(n, length - 1)) for k, n in sched.graph.outputs.items()]
+        m.d.comb += [queue.w_en.eq(self._at(length - 1)), queue.w_data.eq(out)]
         return m
 
     # -- reading values ------------------------------------------------------
     def view(self, n: Node, cycle: int) -> Value:
         """``n``'s value as cycle ``cycle`` reads it: its logic in its own
-        cycle, its register after."""
-        return self._comb[n.index] if cycle == self.sched.slots[n.index].cycle \
-            else self._reg[n.index]
+        cycle, its register after. In a modulo schedule the next run writes
+        that register an interval later, so a value read later still comes
+        from a copy, one per interval of its life."""
+        slot = self.sched.slots[n.index]
+        if n.kind == "wire":
+            return self._wire_at(n, cycle)
+        if n.kind == "const":
+            return self._comb[n.index]
+        if cycle == slot.cycle and n.kind != "input":
+            return self._comb[n.index]
+        # the cycle at whose end its register is written: a shared unit's
+        # result register a cycle before its value is read
+        written = slot.cycle - 1 if slot.unit is not None else slot.cycle
+        if cycle <= written:
+            raise ValueError(f"{n!r} read in cycle {cycle}, before it is written")
+        age = (cycle - written - 1) // self.sched.ii if self.sched.ii else 0
+        return self._copy(n, age, written)
+
+    def _copy(self, n: Node, age: int, written: int) -> Value:
+        """``n``'s register (``age`` 0), or its copy ``age`` intervals on."""
+        copies = self._copies.setdefault(n.index, [self._reg[n.index]])
+        while len(copies) <= age:
+            k = len(copies)
+            reg = self._signal(n, f"_c{k}", reset_less=True)
+            with self._m.If(self._at(written + k * self.sched.ii)):
+                self._m.d.sync += reg.eq(copies[-1])
+            copies.append(reg)
+        return copies[age]
 
     def _at(self, cycle: int) -> Value:
+        """Whether a run is in its cycle ``cycle`` (``-1``: the transfer)."""
+        if cycle < 0:
+            return self._take
+        while len(self._phase) <= cycle:
+            bit = Signal(name=f"phase{len(self._phase)}")
+            self._m.d.sync += bit.eq(self._phase[-1] if self._phase else self._take)
+            self._phase.append(bit)
         return self._phase[cycle]
 
     def _signal(self, n: Node, suffix: str = "", reset_less: bool = False) -> Signal:
@@ -183,13 +260,14 @@ class ScheduledUnit(wiring.Component):
             return a
         raise ValueError(f"no logic for {op}")
 
-    def _wire(self, n: Node) -> None:
-        cycle = self.sched.slots[n.index].cycle
-        comb = self._signal(n)
-        self._m.d.comb += comb.eq(self._expr(n, [self.view(a, cycle) for a in n.args]))
-        reg = self._signal(n, "_r")  # wiring of the operands' registers
-        self._m.d.comb += reg.eq(self._expr(n, [self._reg[a.index] for a in n.args]))
-        self._comb[n.index], self._reg[n.index] = comb, reg
+    def _wire_at(self, n: Node, cycle: int) -> Value:
+        """A wiring node is its operands' wiring, as ``cycle`` reads them."""
+        key = (n.index, cycle)
+        if key not in self._wires:
+            w = self._signal(n, f"_at{cycle}")
+            self._m.d.comb += w.eq(self._expr(n, [self.view(a, cycle) for a in n.args]))
+            self._wires[key] = w
+        return self._wires[key]
 
     def _alu(self, n: Node) -> None:
         cycle = self.sched.slots[n.index].cycle
@@ -308,75 +386,80 @@ class ScheduledUnit(wiring.Component):
                 m.d.sync += self._reg[n.index].eq(total)
 
     def _divider(self, nodes: list) -> None:
-        """A restoring divider, a quotient bit a cycle: ``R`` the partial
-        remainder (below the divisor), ``Q`` the dividend's remaining bits
-        at its top and the quotient's at its bottom. A quotient of ``k``
-        bits starts from ``R = a >> k``, which is below the divisor because
-        ``a < b 2**k``."""
+        """A restoring divider unrolled into a pipeline, a quotient bit a
+        stage: ``R`` the partial remainder (below the divisor), ``Q`` the
+        dividend's remaining bits at its top and the quotient's at its
+        bottom, ``D`` the divisor, each registered at every stage. A
+        quotient of ``k`` bits starts from ``R = a >> k``, which is below the
+        divisor because ``a < b 2**k``, and leaves after stage ``k``."""
         m = self._m
         sched = self.sched
         dw = max(n.args[1].width for n in nodes)
         qw = max(iterations(n) for n in nodes)
-        unit = sched.slots[nodes[0].index].unit
-        name = f"{unit[0]}_{unit[1]}"
-        r = Signal(dw, name=f"{name}_r", reset_less=True)
-        q = Signal(qw, name=f"{name}_q", reset_less=True)
-        d = Signal(dw, name=f"{name}_d", reset_less=True)
-        t = Cat(q[-1], r)
-        diff = Signal(signed(dw + 2), name=f"{name}_diff")
-        m.d.comb += diff.eq(t - d)
-        ge = ~diff[-1]
-        r_next = Mux(ge, diff[:dw], t[:dw])
-        q_next = Cat(ge, q[:-1])
-        loads = []
+        name = "{}_{}".format(*sched.slots[nodes[0].index].unit)
+        starts = [sched.slots[n.index].start for n in nodes]
+        r = self._select(f"{name}_r0", [(s, self.view(n.args[0], s).as_unsigned() >> iterations(n))
+                                        for s, n in zip(starts, nodes, strict=True)], unsigned(dw))
+        q = self._select(f"{name}_q0", [
+            (s, self.view(n.args[0], s).as_unsigned()[: iterations(n)] << (qw - iterations(n)))
+            for s, n in zip(starts, nodes, strict=True)], unsigned(qw))
+        d = self._select(f"{name}_d0", [(s, self.view(n.args[1], s))
+                                        for s, n in zip(starts, nodes, strict=True)], unsigned(dw))
+        out = []  # stage j's quotient word, in the cycle it is formed
+        for j in range(1, qw + 1):
+            t = Cat(q[-1], r)
+            diff = Signal(signed(dw + 2), name=f"{name}_diff{j}")
+            m.d.comb += diff.eq(t - d)
+            ge = ~diff[-1]
+            q_next = Signal(qw, name=f"{name}_qn{j}")
+            m.d.comb += q_next.eq(Cat(ge, q[:-1]))
+            out.append(q_next)
+            if j < qw:
+                rr = Signal(dw, name=f"{name}_r{j}", reset_less=True)
+                qq = Signal(qw, name=f"{name}_q{j}", reset_less=True)
+                dd = Signal(dw, name=f"{name}_d{j}", reset_less=True)
+                m.d.sync += [rr.eq(Mux(ge, diff[:dw], t[:dw])), qq.eq(q_next), dd.eq(d)]
+                r, q, d = rr, qq, dd
         for n in nodes:
             slot = sched.slots[n.index]
             k = iterations(n)
-            a = self.view(n.args[0], slot.start)
-            b = self.view(n.args[1], slot.start)
-            loads.append((slot.start, a.as_unsigned() >> k, (a.as_unsigned()[:k]) << (qw - k), b))
             with m.If(self._at(slot.cycle - 1)):
-                m.d.sync += self._reg[n.index].eq(q_next[:k])
-        load = Signal(name=f"{name}_load")
-        m.d.comb += load.eq(Cat(*(self._at(s) for s, *_ in loads)).any())
-        with m.If(load):
-            for s, r0, q0, b in loads:
-                with m.If(self._at(s)):
-                    m.d.sync += [r.eq(r0), q.eq(q0), d.eq(b)]
-        with m.Else():
-            m.d.sync += [r.eq(r_next), q.eq(q_next)]
+                m.d.sync += self._reg[n.index].eq(out[k - 1][:k])
 
     def _root(self, nodes: list) -> None:
-        """A restoring square root, a root bit a cycle: ``V`` the radicand's
-        remaining bit pairs at its top, ``R`` the remainder, ``X`` the root
-        so far (``floor(sqrt(v))`` as :func:`arcshade.model.fixed.isqrt`)."""
+        """A restoring square root unrolled into a pipeline, a root bit a
+        stage: ``V`` the radicand's remaining bit pairs at its top, ``R`` the
+        remainder, ``X`` the root so far (``floor(sqrt(v))`` as
+        :func:`arcshade.model.fixed.isqrt`)."""
         m = self._m
         sched = self.sched
         hw = max(iterations(n) for n in nodes)
-        unit = sched.slots[nodes[0].index].unit
-        name = f"{unit[0]}_{unit[1]}"
-        v = Signal(2 * hw, name=f"{name}_v", reset_less=True)
-        r = Signal(hw + 2, name=f"{name}_r", reset_less=True)
-        x = Signal(hw, name=f"{name}_x", reset_less=True)
-        rem = Cat(v[-2:], r)[: hw + 2]
-        trial = Cat(Const(1, 2), x)[: hw + 2]
-        diff = Signal(signed(hw + 3), name=f"{name}_diff")
-        m.d.comb += diff.eq(rem - trial)
-        ge = ~diff[-1]
-        x_next = Cat(ge, x)[:hw]
-        loads = []
+        name = "{}_{}".format(*sched.slots[nodes[0].index].unit)
+        starts = [sched.slots[n.index].start for n in nodes]
+        v = self._select(f"{name}_v0", [
+            (s, self.view(n.args[0], s).as_unsigned()[: 2 * iterations(n)]
+             << (2 * (hw - iterations(n)))) for s, n in zip(starts, nodes, strict=True)],
+            unsigned(2 * hw))
+        r = Const(0, hw + 2)
+        x = Const(0, hw)
+        out = []
+        for j in range(1, hw + 1):
+            rem = Cat(v[-2:], r)[: hw + 2]
+            trial = Cat(Const(1, 2), x)[: hw + 2]
+            diff = Signal(signed(hw + 3), name=f"{name}_diff{j}")
+            m.d.comb += diff.eq(rem - trial)
+            ge = ~diff[-1]
+            x_next = Signal(hw, name=f"{name}_xn{j}")
+            m.d.comb += x_next.eq(Cat(ge, x)[:hw])
+            out.append(x_next)
+            if j < hw:
+                vv = Signal(2 * hw, name=f"{name}_v{j}", reset_less=True)
+                rr = Signal(hw + 2, name=f"{name}_r{j}", reset_less=True)
+                xx = Signal(hw, name=f"{name}_x{j}", reset_less=True)
+                m.d.sync += [vv.eq(v << 2), rr.eq(Mux(ge, diff, rem)), xx.eq(x_next)]
+                v, r, x = vv, rr, xx
         for n in nodes:
             slot = sched.slots[n.index]
             h = iterations(n)
-            a = self.view(n.args[0], slot.start).as_unsigned()
-            loads.append((slot.start, a[: 2 * h] << (2 * (hw - h))))
             with m.If(self._at(slot.cycle - 1)):
-                m.d.sync += self._reg[n.index].eq(x_next[:h])
-        load = Signal(name=f"{name}_load")
-        m.d.comb += load.eq(Cat(*(self._at(s) for s, _ in loads)).any())
-        with m.If(load):
-            for s, v0 in loads:
-                with m.If(self._at(s)):
-                    m.d.sync += [v.eq(v0), r.eq(0), x.eq(0)]
-        with m.Else():
-            m.d.sync += [v.eq(v << 2), r.eq(Mux(ge, diff, rem)), x.eq(x_next)]
+                m.d.sync += self._reg[n.index].eq(out[h - 1][:h])

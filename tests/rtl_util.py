@@ -61,14 +61,17 @@ def run_clocked(dut, testbench) -> None:
     sim.run()
 
 
-def run_unit(sched, cases: dict, count: int, seed: int):
+def run_unit(sched, cases: dict, count: int, seed: int, valid_p: float = 0.7,
+             ready_p: float = 0.6, queue: int = 1):
     """Drive ``count`` runs through the unit, cycle by cycle, with random
-    stalls on both streams: the outputs, and the cycles of each run's input
-    transfer and of its outputs' first offer."""
+    stalls on both streams (inputs offered, outputs taken, with these
+    probabilities a cycle): the outputs, and the cycles of each run's input
+    transfer and of its outputs' first offer (cycle 0 the first after
+    reset)."""
     g = sched.graph
     from arcshade.hdl.scheduled_unit import ScheduledUnit
 
-    dut = ScheduledUnit(sched)
+    dut = ScheduledUnit(sched, queue)
     got = {k: [] for k in g.outputs}
     starts, offered = [], []
     rnd = random.Random(seed)
@@ -77,12 +80,12 @@ def run_unit(sched, cases: dict, count: int, seed: int):
         fed = cycle = 0
         waiting = False  # an offer seen, not yet taken
         while len(offered) < count or any(len(v) < count for v in got.values()):
-            valid = fed < count and rnd.random() < 0.7
+            valid = fed < count and rnd.random() < valid_p
             if valid:
                 for k in g.inputs:
                     ctx.set(dut.i.payload[k], int(cases[k][fed]))
             ctx.set(dut.i.valid, valid)
-            ready = rnd.random() < 0.6
+            ready = rnd.random() < ready_p
             ctx.set(dut.o.ready, ready)
             if valid and ctx.get(dut.i.ready):
                 starts.append(cycle)

@@ -16,6 +16,7 @@ from arcshade.hdl.schedule import (
     Slot,
     Units,
     delay_ns,
+    least_interval,
     mul_class,
     schedule,
 )
@@ -172,3 +173,35 @@ def test_unit_verilog_lints_clean(graph, tmp_path):
     r = subprocess.run(["verilator", "--lint-only", "-Wall", *waivers, "--top-module", "unit",
                         str(path)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+@pytest.mark.parametrize("extra", [0, 3], ids=["least", "least+3"])
+def test_modulo_schedule_overlaps_runs_bit_exact(graph, extra):
+    """A modulo schedule at its least interval (and a longer one): unit
+    reservations never meet modulo the interval (``check``); runs overlap,
+    start on the interval's grid, one every interval when nothing stalls;
+    under stalls every word still equals :func:`evaluate`, offered
+    ``length + 1`` cycles after its run's input transfer or, queued, once
+    the earlier runs' are taken."""
+    units = Units(2, 1, 1)
+    ii = least_interval(graph, units) + extra
+    sched = schedule(graph, units, interval=ii)
+    sched.check()
+    assert sched.interval == ii < sched.length
+    with pytest.raises(ScheduleError, match="need"):
+        schedule(graph, units, interval=least_interval(graph, units) - 1)
+    count = 16
+    cases = random_inputs(graph, np.random.default_rng(8), count)
+    want = evaluate(graph, cases)
+    queue = -(-(sched.length + 1) // ii) + 1
+    got, starts, offered = run_unit(sched, cases, count, seed=4, valid_p=1.0, ready_p=1.0,
+                                    queue=queue)
+    assert mismatches(got, want) == []
+    assert np.all(np.diff(starts) == ii) and starts[0] % ii == 0
+    assert [o - s for s, o in zip(starts, offered, strict=True)] == [sched.length + 1] * count
+    got, starts, offered = run_unit(sched, cases, count, seed=6, queue=2)
+    assert mismatches(got, want) == []
+    assert all(s % ii == 0 for s in starts)
+    # queued behind an earlier run's outputs, a run's are offered later
+    waits = [o - s for s, o in zip(starts, offered, strict=True)]
+    assert min(waits) == sched.length + 1
