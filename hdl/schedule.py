@@ -45,8 +45,8 @@ from arcshade.model.fixed import Rounding
 from arcshade.model.opgraph import Graph, Node
 
 __all__ = ["Units", "Slot", "Schedule", "ScheduleError", "schedule", "delay_ns", "mul_class",
-           "mul_tiles", "mul_latency", "operand_widths", "chunks", "unit_kind", "shift_stages",
-           "iterations", "least_interval", "unit_uses", "LEVELS_PER_CYCLE", "BUDGET_NS"]
+           "mul_tiles", "mul_latency", "operands", "ordered", "chunks", "unit_kind", "shift_stages",
+           "iterations", "least_interval", "unit_uses", "FEWEST", "LEVELS_PER_CYCLE", "BUDGET_NS"]
 
 #: a LUT level with the routing into it
 LUT_NS = 1.5
@@ -68,17 +68,22 @@ class ScheduleError(ValueError):
 
 @dataclass(frozen=True)
 class Units:
-    """The shared units a schedule may use."""
+    """The shared units a schedule may use: of each multiplier class
+    (:func:`mul_class`) the graph uses, dividers, roots. ``None``: as few
+    as a modulo schedule's interval needs (one without an interval)."""
 
-    #: units of each multiplier class (:func:`mul_class`) the graph uses
-    multipliers: int = 1
-    dividers: int = 1
-    roots: int = 1
+    multipliers: int | None = 1
+    dividers: int | None = 1
+    roots: int | None = 1
 
-    def count(self, kind: str) -> int:
+    def count(self, kind: str) -> int | None:
         if kind.startswith("mul"):
             return self.multipliers
         return {"div": self.dividers, "isqrt": self.roots}[kind]
+
+
+#: as few units as the interval needs, of every kind
+FEWEST = Units(None, None, None)
 
 
 @dataclass(frozen=True)
@@ -111,30 +116,34 @@ def _levels(width: int, fan_in: int) -> int:
 
 def mul_class(n: Node) -> str:
     """The multiplier a product needs, named by its operands' 18-bit pieces
-    (wider first) and signedness: ``"mul2x1s"`` is a signed product of a
-    two-piece by a one-piece operand, two DSP tiles. Products of one class
-    share that class's units, whose operands are as wide as the widest."""
-    pa, pb = _pieces(n)
-    return f"mul{pa}x{pb}{'s' if _signed_product(n) else 'u'}"
+    and signedness, the operand of more pieces first: ``"mul2sx1u"``
+    multiplies a signed two-piece operand by an unsigned one-piece one, two
+    DSP tiles (each takes signed or unsigned operands). Products of one
+    class share that class's units, whose operands are as wide as the
+    widest."""
+    (pa, sa), (pb, sb) = ((len(chunks(w, sg)), sg) for w, sg in operands(n))
+    return f"mul{pa}{'s' if sa else 'u'}x{pb}{'s' if sb else 'u'}"
 
 
-def _signed_product(n: Node) -> bool:
-    return any(a.signed for a in n.args)
+def operands(n: Node) -> list:
+    """A product's operands as ``(width, signed)``, the one of more pieces
+    first (the wider, of two alike the signed)."""
+    return sorted(((a.width, a.signed) for a in n.args),
+                  key=lambda ws: (len(chunks(*ws)), ws[1], ws[0]), reverse=True)
 
 
-def operand_widths(n: Node) -> tuple[int, int]:
-    """A product's operand widths as its multiplier takes them, the wider
-    first: as signed words (an unsigned operand a bit wider) where either
-    operand is signed."""
-    sg = _signed_product(n)
-    return tuple(sorted((a.width + (sg and not a.signed) for a in n.args), reverse=True))
+def ordered(n: Node) -> tuple:
+    """A product's operand nodes in :func:`operands`' order."""
+    x, y = n.args
+    key = (len(chunks(x.width, x.signed)), x.signed, x.width)
+    return (x, y) if key >= (len(chunks(y.width, y.signed)), y.signed, y.width) else (y, x)
 
 
 def chunks(width: int, signed: bool) -> list:
     """An operand's pieces, each a DSP tile's 18-bit operand: ``[(offset,
-    bits, signed), ...]``, low first. Unsigned words (of an unsigned
-    product) in 18-bit pieces; signed words in unsigned 17-bit pieces with
-    a signed top of up to 18 bits."""
+    bits, signed), ...]``, low first. Unsigned words in 18-bit pieces;
+    signed words in unsigned 17-bit pieces with a signed top of up to 18
+    bits."""
     if not signed:
         return [(o, min(TILE_BITS, width - o), False) for o in range(0, width, TILE_BITS)]
     out, o = [], 0
@@ -144,16 +153,10 @@ def chunks(width: int, signed: bool) -> list:
     return [*out, (o, width - o, True)]
 
 
-def _pieces(n: Node) -> tuple[int, int]:
-    sg = _signed_product(n)
-    a, b = operand_widths(n)
-    return len(chunks(a, sg)), len(chunks(b, sg))
-
-
 def mul_tiles(n: Node) -> int:
     """DSP tiles of a product's multiplier."""
-    pa, pb = _pieces(n)
-    return pa * pb
+    (wa, sa), (wb, sb) = operands(n)
+    return len(chunks(wa, sa)) * len(chunks(wb, sb))
 
 
 def mul_latency(n: Node) -> int:
@@ -234,6 +237,8 @@ class Schedule:
     #: cycles between runs of a modulo schedule, or None
     ii: int | None = None
     slots: dict = field(default_factory=dict)
+    #: ``{unit kind: units}`` the schedule may use
+    counts: dict = field(default_factory=dict)
 
     @property
     def length(self) -> int:
@@ -294,7 +299,7 @@ class Schedule:
                 if s.cycle != s.start + latency:
                     raise ScheduleError(f"{n!r}: result cycle does not match its unit")
                 kind = unit_kind(n)
-                if s.unit is None or s.unit[0] != kind or s.unit[1] >= self.units.count(kind):
+                if s.unit is None or s.unit[0] != kind or s.unit[1] >= self.counts[kind]:
                     raise ScheduleError(f"{n!r}: bound to {s.unit}, not one of the units")
                 for c in s.busy:
                     if taken.setdefault((s.unit, self.slot_of(c)), n.index) != n.index:
@@ -336,9 +341,10 @@ def unit_uses(graph: Graph) -> dict:
 
 def least_interval(graph: Graph, units: Units) -> int:
     """The shortest interval a modulo schedule of ``graph`` on ``units``
-    can have: each unit takes one operation a cycle."""
-    return max([-(-count // units.count(kind)) for kind, count in unit_uses(graph).items()]
-               + [1])
+    can have: each unit takes one operation a cycle (a kind given as
+    ``None`` does not bound it)."""
+    return max([-(-count // units.count(kind)) for kind, count in unit_uses(graph).items()
+                if units.count(kind)] + [1])
 
 
 def schedule(graph: Graph, units: Units = Units(), budget_ns: float = BUDGET_NS,
@@ -351,12 +357,14 @@ def schedule(graph: Graph, units: Units = Units(), budget_ns: float = BUDGET_NS,
         raise ScheduleError(f"interval {interval}: runs need at least a cycle each")
     sched = Schedule(graph, units, budget_ns, interval)
     live = graph.live()
-    if interval:
-        for kind, count in unit_uses(graph).items():
-            if count > units.count(kind) * interval:
-                raise ScheduleError(
-                    f"{count} operations on {kind} units every {interval} cycles need "
-                    f"{-(-count // interval)} of them; the units have {units.count(kind)}")
+    for kind, count in unit_uses(graph).items():
+        given = units.count(kind)
+        need = -(-count // interval) if interval else 1
+        if given is not None and interval and count > given * interval:
+            raise ScheduleError(
+                f"{count} operations on {kind} units every {interval} cycles need "
+                f"{need} of them; the units have {given}")
+        sched.counts[kind] = need if given is None else given
     prio = _priorities(graph, live)
     users: dict = {n.index: [] for n in live}
     waiting = {}
@@ -401,7 +409,7 @@ def _place(sched: Schedule, n: Node, taken: dict) -> Slot:
     # a shared unit: the first cycle from `first` with operands in time and
     # a unit free for all the cycles it needs
     kind = unit_kind(n)
-    count = sched.units.count(kind)
+    count = sched.counts[kind]
     if count == 0:
         raise ScheduleError(f"{n!r} needs a {kind} unit, and the units have none")
     c = first if reads(first) + MUX_NS <= budget else first + 1

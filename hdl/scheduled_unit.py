@@ -14,7 +14,7 @@ from arcshade.model.opgraph import Node
 
 from .fixed import resize, shift_round
 from .scaled import bit_length
-from .schedule import LEVELS_PER_CYCLE, Schedule, chunks, iterations, operand_widths
+from .schedule import LEVELS_PER_CYCLE, Schedule, chunks, iterations, operands, ordered
 
 __all__ = ["ScheduledUnit", "node_shape"]
 
@@ -334,18 +334,13 @@ class ScheduledUnit(wiring.Component):
         the last level's sum in its cycle."""
         m = self._m
         sched = self.sched
-        sg = any(a.signed for a in nodes[0].args)
-        wa = max(operand_widths(n)[0] for n in nodes)
-        wb = max(operand_widths(n)[1] for n in nodes)
+        (_, sa), (_, sb) = operands(nodes[0])
+        wa = max(operands(n)[0][0] for n in nodes)
+        wb = max(operands(n)[1][0] for n in nodes)
         name = f"{sched.slots[nodes[0].index].unit[0]}_{sched.slots[nodes[0].index].unit[1]}"
-
-        def ordered(n):
-            x, y = n.args
-            wide_first = (x.width + (sg and not x.signed)) >= (y.width + (sg and not y.signed))
-            return (x, y) if wide_first else (y, x)
-
-        shape_a = signed(wa) if sg else unsigned(wa)
-        shape_b = signed(wb) if sg else unsigned(wb)
+        shape_a = signed(wa) if sa else unsigned(wa)
+        shape_b = signed(wb) if sb else unsigned(wb)
+        sg = sa or sb
         starts = [sched.slots[n.index].start for n in nodes]
         opa = self._select(f"{name}_a", [(s, self.view(ordered(n)[0], s))
                                          for s, n in zip(starts, nodes, strict=True)], shape_a)
@@ -353,11 +348,11 @@ class ScheduledUnit(wiring.Component):
                                          for s, n in zip(starts, nodes, strict=True)], shape_b)
         wide = wa + wb
         terms = []
-        for oa, ba, sa in chunks(wa, sg):
-            for ob, bb, sb in chunks(wb, sg):
+        for oa, ba, ca in chunks(wa, sa):
+            for ob, bb, cb in chunks(wb, sb):
                 pa = opa.as_unsigned()[oa : oa + ba]
                 pb = opb.as_unsigned()[ob : ob + bb]
-                prod = (pa.as_signed() if sa else pa) * (pb.as_signed() if sb else pb)
+                prod = (pa.as_signed() if ca else pa) * (pb.as_signed() if cb else pb)
                 terms.append((prod, oa + ob))
         if len(terms) == 1:
             level = [terms[0][0]]

@@ -177,15 +177,19 @@ def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
             raise InputError("--block shading: the configuration's effects do not shade")
         return ShadingUnit(cfg)
     if block == "edge-setup":  # one edge's arc setup on shared units (hdl/schedule.py)
-        from arcshade.hdl.schedule import schedule
+        from arcshade.hdl.schedule import FEWEST, schedule
         from arcshade.hdl.scheduled_unit import ScheduledUnit
         from arcshade.model.setup_graph import edge_graph
 
         if cfg.method.linear:
             raise InputError("--block edge-setup: the baselines' edges have no arc setup")
+        # the three edges of a triangle every setup_interval cycles, on one
+        # engine with as few units as that interval needs
         coord = cfg.formats.coord
-        return ScheduledUnit(schedule(edge_graph(cfg, cfg.formats.subpixel_bits,
-                                                 coord.max_int - coord.min_int)))
+        graph = edge_graph(cfg, cfg.formats.subpixel_bits, coord.max_int - coord.min_int)
+        ii = max(1, cfg.timing.setup_interval // 3)
+        sched = schedule(graph, FEWEST, interval=ii)
+        return ScheduledUnit(sched, queue=-(-(sched.length + 1) // ii) + 1)
     raise InputError(f"--block: {block!r} is not one of {', '.join(BLOCKS)}")
 
 

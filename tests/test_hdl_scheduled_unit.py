@@ -12,6 +12,7 @@ import pytest
 from amaranth.back import verilog
 from arcshade.hdl.schedule import (
     BUDGET_NS,
+    FEWEST,
     ScheduleError,
     Slot,
     Units,
@@ -19,6 +20,7 @@ from arcshade.hdl.schedule import (
     least_interval,
     mul_class,
     schedule,
+    unit_uses,
 )
 from arcshade.hdl.scheduled_unit import ScheduledUnit
 from arcshade.model.fixed import Rounding
@@ -86,7 +88,7 @@ def test_schedule_keeps_units_and_budget(graph, units):
     sched.check()
     for kind in {s.unit[0] for s in sched.slots.values() if s.unit}:
         assert len({s.unit for s in sched.slots.values() if s.unit and s.unit[0] == kind}) \
-            <= units.count(kind)
+            <= units.count(kind) == sched.counts[kind]
     assert max(s.arrival_ns for s in sched.slots.values()) <= BUDGET_NS
     assert sched.interval == sched.length + 1
     assert sched.length == 1 + max(sched.slots[n.index].cycle for n in graph.outputs.values())
@@ -199,6 +201,8 @@ def test_modulo_schedule_overlaps_runs_bit_exact(graph, extra):
     assert mismatches(got, want) == []
     assert np.all(np.diff(starts) == ii) and starts[0] % ii == 0
     assert [o - s for s, o in zip(starts, offered, strict=True)] == [sched.length + 1] * count
+    fewest = schedule(graph, FEWEST, interval=ii)
+    assert all(fewest.counts[k] == -(-u // ii) for k, u in unit_uses(graph).items())
     got, starts, offered = run_unit(sched, cases, count, seed=6, queue=2)
     assert mismatches(got, want) == []
     assert all(s % ii == 0 for s in starts)
