@@ -203,7 +203,11 @@ def _round_ns(n: Node) -> float:
 
 
 def iterations(n: Node) -> int:
-    """Cycles of a divider's or root's recurrence: one per result bit."""
+    """Stages of a divider's or root's recurrence: one per quotient (or
+    root) bit."""
+    if n.op == "rem":
+        a, b = n.args
+        return max(1, (a.hi // b.lo).bit_length())
     return max(1, n.hi.bit_length())
 
 
@@ -212,9 +216,11 @@ MUX_NS = LUT_NS
 
 
 def unit_kind(n: Node) -> str:
-    """The kind of shared unit a node runs on (``mul...``, ``div``,
-    ``isqrt``)."""
-    return mul_class(n) if n.kind == "mul" else n.op
+    """The kind of shared unit a node runs on (``mul...``, ``div`` for
+    quotients and remainders, ``isqrt``)."""
+    if n.kind == "mul":
+        return mul_class(n)
+    return "div" if n.op == "rem" else n.op
 
 
 @dataclass

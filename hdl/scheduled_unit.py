@@ -390,6 +390,7 @@ class ScheduledUnit(wiring.Component):
         m = self._m
         sched = self.sched
         dw = max(n.args[1].width for n in nodes)
+        # (a remainder is below its divisor: dw bits hold it)
         qw = max(iterations(n) for n in nodes)
         name = "{}_{}".format(*sched.slots[nodes[0].index].unit)
         starts = [sched.slots[n.index].start for n in nodes]
@@ -400,26 +401,28 @@ class ScheduledUnit(wiring.Component):
             for s, n in zip(starts, nodes, strict=True)], unsigned(qw))
         d = self._select(f"{name}_d0", [(s, self.view(n.args[1], s))
                                         for s, n in zip(starts, nodes, strict=True)], unsigned(dw))
-        out = []  # stage j's quotient word, in the cycle it is formed
+        out = []  # stage j's (quotient, remainder), in the cycle it is formed
         for j in range(1, qw + 1):
             t = Cat(q[-1], r)
             diff = Signal(signed(dw + 2), name=f"{name}_diff{j}")
             m.d.comb += diff.eq(t - d)
             ge = ~diff[-1]
             q_next = Signal(qw, name=f"{name}_qn{j}")
-            m.d.comb += q_next.eq(Cat(ge, q[:-1]))
-            out.append(q_next)
+            r_next = Signal(dw, name=f"{name}_rn{j}")
+            m.d.comb += [q_next.eq(Cat(ge, q[:-1])), r_next.eq(Mux(ge, diff[:dw], t[:dw]))]
+            out.append((q_next, r_next))
             if j < qw:
                 rr = Signal(dw, name=f"{name}_r{j}", reset_less=True)
                 qq = Signal(qw, name=f"{name}_q{j}", reset_less=True)
                 dd = Signal(dw, name=f"{name}_d{j}", reset_less=True)
-                m.d.sync += [rr.eq(Mux(ge, diff[:dw], t[:dw])), qq.eq(q_next), dd.eq(d)]
+                m.d.sync += [rr.eq(r_next), qq.eq(q_next), dd.eq(d)]
                 r, q, d = rr, qq, dd
         for n in nodes:
             slot = sched.slots[n.index]
             k = iterations(n)
+            q_k, r_k = out[k - 1]
             with m.If(self._at(slot.cycle - 1)):
-                m.d.sync += self._reg[n.index].eq(out[k - 1][:k])
+                m.d.sync += self._reg[n.index].eq(r_k if n.op == "rem" else q_k[:k])
 
     def _root(self, nodes: list) -> None:
         """A restoring square root unrolled into a pipeline, a root bit a

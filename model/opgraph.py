@@ -46,6 +46,7 @@ shr_var    shift    ``a * 2**-s`` rounded, ``0 <= s <= 62``
 shl_var    shift    the low ``width`` bits of ``a * 2**s``, ``a >= 0``
 mul        mul      ``a * b``
 div        iter     ``a // b`` for ``a >= 0``, ``b >= 1``
+rem        iter     ``a % b`` for ``a >= 0``, ``b >= 1`` (on a divider)
 isqrt      iter     ``floor(sqrt(a))`` for ``a >= 0``
 ========== ======== ===================================================
 """
@@ -59,7 +60,8 @@ import numpy as np
 
 from .fixed import INT64_BITS, Rounding, WidthError, bit_length, isqrt, shift_round
 
-__all__ = ["Graph", "Node", "GraphError", "evaluate", "div", "isqrt_of", "mux", "minimum",
+__all__ = ["Graph", "Node", "GraphError", "evaluate", "div", "rem", "divmod_floor", "isqrt_of",
+           "mux", "minimum",
            "maximum", "bitlen", "KINDS"]
 
 #: the hardware each operation needs (see the module's table)
@@ -70,7 +72,7 @@ KINDS = {
     "shl": "wire", "bit": "wire", "low": "wire", "bound": "wire",
     "shr_var": "shift", "shl_var": "shift",
     "mul": "mul",
-    "div": "iter", "isqrt": "iter",
+    "div": "iter", "rem": "iter", "isqrt": "iter",
 }
 
 
@@ -222,6 +224,25 @@ def div(a: Node, b) -> Node:
     return a.graph.op("div", a, a._other(b))
 
 
+def rem(a: Node, b) -> Node:
+    """``a % b`` for ``a >= 0`` and ``b >= 1``."""
+    return a.graph.op("rem", a, a._other(b))
+
+
+def divmod_floor(a: Node, b) -> tuple[Node, Node]:
+    """``(a // b, a % b)`` with Python's floor rounding for signed ``a`` and
+    ``b >= 1``: a negative ``a`` divides ``-a - 1``, whose quotient and
+    remainder give ``a``'s as ``-q - 1`` and ``b - 1 - r``."""
+    b = a._other(b)
+    if a.lo >= 0:
+        return div(a, b), rem(a, b)
+    neg = a.lt(0)
+    # where a < 0 its branch is -a - 1 >= 0: no negative value is selected
+    m = mux(neg, -a - 1, a).within(0, max(-a.lo - 1, a.hi), "floor division's dividend")
+    q, r = div(m, b), rem(m, b)
+    return mux(neg, -q - 1, q), mux(neg, b - 1 - r, r)
+
+
 def isqrt_of(a: Node) -> Node:
     return a.graph.op("isqrt", a)
 
@@ -281,6 +302,11 @@ def _bounds(op: str, args, params) -> tuple[int, int]:
         if b.lo < 1:
             raise GraphError(f"div: its divisor {b!r} may be below 1")
         return a.lo // b.hi, a.hi // b.lo
+    if op == "rem":
+        _nonnegative(op, a)
+        if b.lo < 1:
+            raise GraphError(f"rem: its divisor {b!r} may be below 1")
+        return 0, min(b.hi - 1, a.hi)
     if op == "isqrt":
         _nonnegative(op, a)
         return math.isqrt(a.lo), math.isqrt(a.hi)
@@ -349,6 +375,8 @@ def _values(op: str, args, params):
         return (a << b) & ((1 << params[0]) - 1)
     if op == "div":
         return a // np.maximum(b, 1)
+    if op == "rem":
+        return a % np.maximum(b, 1)
     if op == "isqrt":
         return isqrt(a)
     raise GraphError(f"no operation {op!r}")
@@ -405,6 +433,14 @@ class Graph:
         if args and all(a.op == "const" for a in args):
             value = _values(op, [np.int64(a.lo) for a in args], params)
             return self.const(int(value))
+        if op in ("lt", "eq"):  # a comparison the ranges decide
+            a, b = args
+            if op == "lt" and (a.hi < b.lo or a.lo >= b.hi):
+                return self.const(int(a.hi < b.lo))
+            if op == "eq" and (a.hi < b.lo or b.hi < a.lo):
+                return self.const(0)
+        if op == "mux" and args[0].op == "const":
+            return args[1] if args[0].lo else args[2]
         key = (op, tuple(a.index for a in args), tuple(params))
         if key not in self._formed:
             lo, hi = _bounds(op, args, params)

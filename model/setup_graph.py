@@ -127,6 +127,47 @@ class ArcGraph:
                         "first step") for i in range(LANES)]
         return n0, d1
 
+    # -- the recurrence's first values ----------------------------------------
+    def step(self, n, d, coef):
+        """One step of the recurrence on lanes, as
+        :meth:`~arcshade.model.recurrence.FixedOps.diff_step` (``coef`` from
+        :meth:`prepare`) or ``direct_step``."""
+        rnd = self.rnd
+        if self.cfg.method.form is Form.DIRECT:
+            new = [self.lane((coef["c2"] * n[i]).shr(self.fs, rnd) - d[i], "direct step")
+                   for i in range(len(n))]
+            return new, list(n)
+        g = self.cfg.formats.diff_guard_bits
+        nd = [self.dlane(d[i] - (n[i] * coef["mant"]).shr(coef["shift"], rnd))
+              for i in range(len(n))]
+        return [self.lane(n[i] + nd[i].shr(g, rnd), "value") for i in range(len(n))], nd
+
+    def dlane(self, v: Node) -> Node:
+        """A difference-form ``D`` lane, with its guard bits."""
+        f = self.cfg.formats
+        top = 1 << (f.state.width + f.diff_guard_bits + 1 + LANE_HEADROOM - 1)
+        return v.within(-top, top - 1, "difference")
+
+    def prologue(self, n0, d1, c1):
+        """``N(0) .. N(2p-1)`` by the one-step recurrence, and each phase's
+        starting second word (difference ``N(p+j) - N(j)`` with its guard
+        bits, or ``N(j)``), as :func:`~arcshade.model.recurrence.arc_prologue`
+        and :func:`~arcshade.model.recurrence.phase_states`."""
+        p = self.cfg.method.lookahead
+        diff = self.cfg.method.form is Form.DIFFERENCE
+        g = self.cfg.formats.diff_guard_bits
+        coef = self.prepare(c1)
+        first = [list(n0)]
+        n = [self.lane(n0[i] + d1[i], "value") for i in range(len(n0))]
+        d = [d1[i] << g for i in range(len(n0))] if diff else list(n0)
+        for t in range(1, 2 * p):
+            first.append(n)
+            if t < 2 * p - 1:
+                n, d = self.step(n, d, coef)
+        phase = [[(first[p + j][i] - first[j][i]) << g for i in range(len(n0))] if diff
+                 else first[j] for j in range(p)]
+        return first, phase
+
     def prepare(self, coef) -> dict:
         """The loop's constants of a coefficient, as
         :meth:`~arcshade.model.recurrence.FixedOps.prepare` forms them:
@@ -162,8 +203,9 @@ def edge_graph(cfg: PipelineConfig, subpixel_bits: int, max_dy: int) -> Graph:
     """One edge's setup, as :func:`~arcshade.model.pipeline.interpolate`'s
     first stage forms it for an arc (not a baseline's straight line):
     outputs ``n0.i``, ``d1.i`` (the first value and step), ``k.mant``,
-    ``k.exp``, and the loop's constants (``coef.*``, of ``k_p`` with
-    lookahead)."""
+    ``k.exp``, the loop's constants (``coef.*``, of ``k_p`` with
+    lookahead), the first ``2p`` values ``init.t.i`` and the phases'
+    starting words ``phase.j.i``: the edge record's recurrence."""
     if cfg.method.linear:
         raise ValueError("edge_graph: the baselines' straight lines have no arc setup")
     g = Graph()
@@ -182,6 +224,13 @@ def edge_graph(cfg: PipelineConfig, subpixel_bits: int, max_dy: int) -> Graph:
     g.output("k.exp", k.exp)
     for name, v in al.prepare(cp if cfg.method.lookahead > 1 else c1).items():
         g.output(f"coef.{name}", v)
+    first, phase = al.prologue(n0, d1, c1)
+    for t, values in enumerate(first):
+        for i in range(LANES):
+            g.output(f"init.{t}.{i}", values[i])
+    for j, values in enumerate(phase):
+        for i in range(LANES):
+            g.output(f"phase.{j}.{i}", values[i])
     return g
 
 

@@ -24,7 +24,16 @@ from arcshade.hdl.schedule import (
 )
 from arcshade.hdl.scheduled_unit import ScheduledUnit
 from arcshade.model.fixed import Rounding
-from arcshade.model.opgraph import Graph, ScaledNode, bitlen, div, evaluate, isqrt_of, mux
+from arcshade.model.opgraph import (
+    Graph,
+    ScaledNode,
+    bitlen,
+    div,
+    divmod_floor,
+    evaluate,
+    isqrt_of,
+    mux,
+)
 from arcshade.sim.verilog import LINT_WAIVERS
 
 from .rtl_util import mismatches, run_unit
@@ -57,6 +66,9 @@ def every_kind() -> Graph:
     g.output("root", isqrt_of((v + (1 << 26)) * 3))
     g.output("quotient", div(g.const(1 << 40), mux(y.mant.eq(0), 1, y.mant)))
     g.output("length", bitlen(x.mant))
+    q, r = divmod_floor(v, mux(y.mant.eq(0), 1, y.mant))
+    g.output("floor_q", q)
+    g.output("floor_r", r)
     g.output("same", v)
     return g
 

@@ -9,7 +9,17 @@ import math
 import numpy as np
 import pytest
 from arcshade.model.fixed import Rounding, Scaled, WidthError, shift_round
-from arcshade.model.opgraph import Graph, GraphError, ScaledNode, div, evaluate, isqrt_of, mux
+from arcshade.model.opgraph import (
+    Graph,
+    GraphError,
+    ScaledNode,
+    div,
+    divmod_floor,
+    evaluate,
+    isqrt_of,
+    mux,
+    rem,
+)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -118,6 +128,8 @@ def test_primitive_ops_and_their_ranges(a, b, k, rounding):
             "shr": x.shr(k, rounding), "shl": x << 3, "bit": x.bit(k),
             "shr_var": x.shr(s, rounding), "shl_var": nonneg.shl_var(s, 50),
             "div": div(nonneg, pos), "isqrt": isqrt_of(nonneg), "mux": mux(x.lt(0), y, 7),
+            "rem": rem(nonneg, pos), "floor_q": divmod_floor(x, pos)[0],
+            "floor_r": divmod_floor(x, pos)[1],
         }
         for name, n in outs.items():
             g.output(name, n)
@@ -130,6 +142,7 @@ def test_primitive_ops_and_their_ranges(a, b, k, rounding):
                                                                                rounding)),
             "shl_var": (n_val << k) % (1 << 50), "div": n_val // p_val,
             "isqrt": math.isqrt(n_val), "mux": b if a < 0 else 7,
+            "rem": n_val % p_val, "floor_q": a // p_val, "floor_r": a % p_val,
         }
         assert {k_: int(v) for k_, v in got.items()} == want
 

@@ -9,6 +9,7 @@ from arcshade.model.config import Form
 from arcshade.model.geometry import EDGE_ENDS
 from arcshade.model.golden import FixedArith, golden
 from arcshade.model.opgraph import evaluate
+from arcshade.model.recurrence import arc_prologue, phase_states
 from arcshade.model.setup_graph import LANES, edge_graph, prepared
 
 from .conftest import frame_of, random_triangles
@@ -33,6 +34,11 @@ def edge_cases(cfg, frame) -> tuple[dict, dict]:
     want |= {f"coef.{k}": v for k, v in prepared(coef, cfg).items()}
     if cfg.method.form is Form.DIFFERENCE:
         want |= {"k.mant": arcs.coef1.mant, "k.exp": arcs.coef1.exp}
+    ops = arith.ops
+    first = arc_prologue(arcs.n0, arcs.d1, cfg.method.form, arcs.coef1, cfg.method.lookahead, ops)
+    hi, lo = phase_states(first, cfg.method.form, ops)
+    want |= {f"init.{t}.{i}": first[:, t, i] for t in range(first.shape[1]) for i in range(LANES)}
+    want |= {f"phase.{j}.{i}": lo[:, j, i] for j in range(lo.shape[1]) for i in range(LANES)}
     return inputs, want
 
 
