@@ -11,10 +11,17 @@ from amaranth.lib.fifo import SyncFIFO
 from amaranth.lib.wiring import In, Out
 from arcshade.model.fixed import Rounding
 from arcshade.model.opgraph import Node
+from arcshade.model.schedule import (
+    LEVELS_PER_CYCLE,
+    Schedule,
+    chunks,
+    iterations,
+    operands,
+    ordered,
+)
 
 from .fixed import resize, shift_round
 from .scaled import bit_length
-from .schedule import LEVELS_PER_CYCLE, Schedule, chunks, iterations, operands, ordered
 
 __all__ = ["ScheduledUnit", "node_shape"]
 
@@ -53,7 +60,7 @@ class _OneEntry(wiring.Component):
 
 
 class ScheduledUnit(wiring.Component):
-    """The logic of a :class:`~arcshade.hdl.schedule.Schedule`: one run of
+    """The logic of a :class:`~arcshade.model.schedule.Schedule`: one run of
     its graph at a time, on the units it binds.
 
     A run starts with the transfer on ``i``, which latches the inputs; its

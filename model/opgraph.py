@@ -11,7 +11,7 @@ Two consumers read the same graph:
 
 * :func:`evaluate` runs it array-at-a-time on ``int64`` numpy arrays: the
   golden model's integers;
-* :mod:`arcshade.hdl.schedule` binds its operations onto a few shared units
+* :mod:`arcshade.model.schedule` binds its operations onto a few shared units
   (multipliers, an iterative divider) under a static schedule, and
   :class:`arcshade.hdl.scheduled_unit.ScheduledUnit` builds that schedule
   as logic, which the tests hold equal to :func:`evaluate` bit for bit.
@@ -148,7 +148,13 @@ class Node:
         return self.graph.op("neg", self)
 
     def __mul__(self, v):
-        return self.graph.op("mul", self, self._other(v))
+        v = self._other(v)
+        for a, b in ((self, v), (v, self)):  # a product by a power of two is wiring
+            if b.op == "const" and b.lo > 0 and b.lo & (b.lo - 1) == 0:
+                return a << (b.lo.bit_length() - 1)
+            if b.op == "const" and b.lo == 0:
+                return self.graph.const(0)
+        return self.graph.op("mul", self, v)
 
     __rmul__ = __mul__
 

@@ -176,9 +176,9 @@ def block_component(cfg: PipelineConfig, width: int, height: int, block: str):
         if not cfg.effects.shade:
             raise InputError("--block shading: the configuration's effects do not shade")
         return ShadingUnit(cfg)
-    if block == "edge-setup":  # one edge's arc setup on shared units (hdl/schedule.py)
-        from arcshade.hdl.schedule import FEWEST, schedule
+    if block == "edge-setup":  # one edge's arc setup on shared units (model/schedule.py)
         from arcshade.hdl.scheduled_unit import ScheduledUnit
+        from arcshade.model.schedule import FEWEST, schedule
         from arcshade.model.setup_graph import edge_graph
 
         if cfg.method.linear:

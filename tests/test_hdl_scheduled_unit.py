@@ -1,4 +1,4 @@
-"""Scheduled units (hdl/schedule.py, hdl/scheduled_unit.py): the schedule
+"""Scheduled units (model/schedule.py, hdl/scheduled_unit.py): the schedule
 keeps its promises, and its logic gives the graph's integers, in the cycle
 the schedule says, under backpressure."""
 
@@ -10,18 +10,6 @@ import shutil
 import numpy as np
 import pytest
 from amaranth.back import verilog
-from arcshade.hdl.schedule import (
-    BUDGET_NS,
-    FEWEST,
-    ScheduleError,
-    Slot,
-    Units,
-    delay_ns,
-    least_interval,
-    mul_class,
-    schedule,
-    unit_uses,
-)
 from arcshade.hdl.scheduled_unit import ScheduledUnit
 from arcshade.model.fixed import Rounding
 from arcshade.model.opgraph import (
@@ -33,6 +21,18 @@ from arcshade.model.opgraph import (
     evaluate,
     isqrt_of,
     mux,
+)
+from arcshade.model.schedule import (
+    BUDGET_NS,
+    FEWEST,
+    ScheduleError,
+    Slot,
+    Units,
+    delay_ns,
+    least_interval,
+    mul_class,
+    schedule,
+    unit_uses,
 )
 from arcshade.sim.verilog import LINT_WAIVERS
 

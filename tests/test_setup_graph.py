@@ -67,8 +67,8 @@ def test_scheduled_edge_setup_gives_the_golden_models_words():
     """The edge setup's graph, scheduled and built as logic, gives the
     golden model's edge words for the default scene's edges that hold
     rows, in the cycle its schedule says, under backpressure."""
-    from arcshade.hdl.schedule import schedule
     from arcshade.model.scene_file import default_scene
+    from arcshade.model.schedule import schedule
 
     from .rtl_util import mismatches, run_unit
 

@@ -41,8 +41,8 @@ import heapq
 import math
 from dataclasses import dataclass, field
 
-from arcshade.model.fixed import Rounding
-from arcshade.model.opgraph import Graph, Node
+from .fixed import Rounding
+from .opgraph import Graph, Node
 
 __all__ = ["Units", "Slot", "Schedule", "ScheduleError", "schedule", "delay_ns", "mul_class",
            "mul_tiles", "mul_latency", "operands", "ordered", "chunks", "unit_kind", "shift_stages",
