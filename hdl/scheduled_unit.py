@@ -18,6 +18,10 @@ from arcshade.model.schedule import (
     iterations,
     operands,
     ordered,
+    shift_stages,
+    split_adder,
+    split_half,
+    split_rounding,
 )
 
 from .fixed import resize, shift_round
@@ -66,9 +70,10 @@ class ScheduledUnit(wiring.Component):
     A run starts with the transfer on ``i``, which latches the inputs; its
     cycles ``0 .. length - 1`` follow, a shift register of the transfers
     enabling each cycle's registers; the outputs then enter a queue of
-    ``queue`` entries, offered on ``o``, ``length + 1`` cycles after the
-    input transfer. A run starts only where the queue will have room for
-    it (the runs in flight and the entries queued never exceed it).
+    ``queue`` entries, offered on ``o``, ``latency`` cycles after the input
+    transfer (``length + 1`` at least, and by default). A run starts only
+    where the queue will have room for it (the runs in flight and the
+    entries queued never exceed it).
 
     Without an interval a run starts once the one before has left its last
     cycle: runs are ``length + 1`` cycles apart at best. With one (a modulo
@@ -80,6 +85,8 @@ class ScheduledUnit(wiring.Component):
     ----------
     sched : Schedule
     queue : entries of the output queue
+    latency : cycles from an input transfer to its outputs' offer (the
+        outputs wait in registers for the cycles beyond the schedule's)
 
     Members
     -------
@@ -87,11 +94,16 @@ class ScheduledUnit(wiring.Component):
     o : ``Out(stream.Signature(StructLayout))``, a field per graph output
     """
 
-    def __init__(self, sched: Schedule, queue: int = 1):
+    def __init__(self, sched: Schedule, queue: int = 1, latency: int | None = None):
         if queue < 1:
             raise ValueError(f"queue {queue}: the outputs need a place")
+        least = max(sched.length, 1) + 1
+        if latency is not None and latency < least:
+            raise ValueError(f"latency {latency}: the schedule needs {least} cycles")
         self.sched = sched
         self.queue = queue
+        #: cycles from an input transfer to its outputs' first offer
+        self.latency = least if latency is None else latency
         g = sched.graph
         self.in_layout = data.StructLayout({k: node_shape(n) for k, n in g.inputs.items()})
         self.out_layout = data.StructLayout({k: node_shape(n) for k, n in g.outputs.items()})
@@ -101,7 +113,8 @@ class ScheduledUnit(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         sched = self.sched
-        length = max(sched.length, 1)
+        # the run's last cycle: the outputs enter the queue at its end
+        length = self.latency - 1
 
         # -- control ---------------------------------------------------------
         # phase bit c: a run is in its cycle c (a shift register of the
@@ -277,8 +290,32 @@ class ScheduledUnit(wiring.Component):
         return self._wires[key]
 
     def _alu(self, n: Node) -> None:
-        cycle = self.sched.slots[n.index].cycle
-        self._registered(n, self._expr(n, [self.view(a, cycle) for a in n.args]))
+        slot = self.sched.slots[n.index]
+        if split_adder(n, self.sched.budget_ns):
+            self._split_adder(n)
+            return
+        self._registered(n, self._expr(n, [self.view(a, slot.cycle) for a in n.args]))
+
+    def _split_adder(self, n: Node) -> None:
+        """``a + b`` (or ``a - b``, as ``a + ~b + 1``) in the node's word,
+        modulo its width (the value fits it): the low half and its carry in
+        the start cycle, registered with the operands' high halves, the
+        high half in the next."""
+        m = self._m
+        slot = self.sched.slots[n.index]
+        w, h = n.width, split_half(n)
+        a, b = (resize(self.view(x, slot.start), w).as_unsigned() for x in n.args)
+        sub = n.op == "sub"
+        if sub:
+            b = ~b
+        low = Signal(h + 1, name=f"{n.op}{n.index}_low", reset_less=True)
+        a_hi = Signal(w - h, name=f"{n.op}{n.index}_ahi", reset_less=True)
+        b_hi = Signal(w - h, name=f"{n.op}{n.index}_bhi", reset_less=True)
+        with m.If(self._at(slot.start)):
+            m.d.sync += [low.eq(a[:h] + b[:h] + sub), a_hi.eq(a[h:]), b_hi.eq(b[h:])]
+        high = (a_hi + b_hi + low[h])[: w - h]
+        out = Cat(low[:h], high)
+        self._registered(n, out.as_signed() if n.signed else out)
 
     def _shift(self, n: Node) -> None:
         """Multiplexer stages of :data:`LEVELS_PER_CYCLE` bits of the
@@ -310,13 +347,24 @@ class ScheduledUnit(wiring.Component):
                 m.d.sync += [xr.eq(moved), sr.eq(sticky)]
             x, sticky = xr, sr
         if n.op == "shl_var" or rnd is Rounding.TRUNCATE:
-            out = x >> 1 if n.op == "shr_var" else x
-        elif rnd is Rounding.HALF_UP:
-            out = (x + 1) >> 1
-        else:
-            q = x >> 1
-            out = q + (x[0] & (sticky | q[0]))
-        self._registered(n, out)
+            self._registered(n, x >> 1 if n.op == "shr_var" else x)
+            return
+        # rounded: the halved word plus an increment, (x + 1) >> 1 for half up
+        qw = n.width + 1
+        q = resize(x >> 1, qw)
+        inc = x[0] if rnd is Rounding.HALF_UP else x[0] & (sticky | q[0])
+        if not split_rounding(n, self.sched.budget_ns):
+            self._registered(n, q + inc)
+            return
+        # the increment in two halves: the low one and its carry in the
+        # cycle after the multiplexers, the high one in the next
+        h = split_half(n)
+        low = Signal(h + 1, name=f"{n.op}{n.index}_low", reset_less=True)
+        high = Signal(qw - h, name=f"{n.op}{n.index}_high", reset_less=True)
+        with m.If(self._at(slot.start + shift_stages(n))):
+            m.d.sync += [low.eq(q.as_unsigned()[:h] + inc), high.eq(q.as_unsigned()[h:])]
+        out = Cat(low[:h], (high + low[h])[: qw - h])
+        self._registered(n, out.as_signed() if n.signed else out)
 
     # -- shared units --------------------------------------------------------
     def _select(self, name: str, terms, shape) -> Signal:

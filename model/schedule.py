@@ -45,8 +45,9 @@ from .fixed import Rounding
 from .opgraph import Graph, Node
 
 __all__ = ["Units", "Slot", "Schedule", "ScheduleError", "schedule", "delay_ns", "mul_class",
-           "mul_tiles", "mul_latency", "operands", "ordered", "chunks", "unit_kind", "shift_stages",
-           "iterations", "least_interval", "unit_uses", "FEWEST", "LEVELS_PER_CYCLE", "BUDGET_NS"]
+           "mul_tiles", "mul_latency", "operands", "ordered", "chunks", "unit_kind",
+           "shift_stages", "iterations", "split_adder", "split_half", "split_rounding",
+           "least_interval", "unit_uses", "FEWEST", "LEVELS_PER_CYCLE", "BUDGET_NS"]
 
 #: a LUT level with the routing into it
 LUT_NS = 1.5
@@ -183,11 +184,29 @@ def delay_ns(n: Node) -> float:
     if op == "bitlen":
         # a tree of log2(w) levels, two to a LUT, and its last multiplexer
         return LUT_NS * (math.ceil(math.log2(max(w, 2)) / 2) + 1)
-    if op == "shr":
-        return 0.0 if n.params[1] is Rounding.TRUNCATE else _carry(w)
+    if op == "shr":  # (a >> (k - 1)) + 1, halved: an adder of the bits kept, and one
+        if n.params[1] is Rounding.TRUNCATE:
+            return 0.0
+        return _carry(n.args[0].width - n.params[0] + 1) + (
+            LUT_NS if n.params[1] is Rounding.CONVERGENT else 0.0)
     if op in ("shr_var", "shl_var"):
         return _round_ns(n)
     raise ScheduleError(f"no delay for {op}")
+
+
+def split_adder(n: Node, budget_ns: float) -> bool:
+    """An adder too wide for a cycle's carry chain: its low half in one
+    cycle, registered with its carry, the high half in the next."""
+    return n.op in ("add", "sub") and delay_ns(n) > budget_ns
+
+
+def split_half(n: Node) -> int:
+    """The bits of a split adder's first cycle."""
+    return n.width // 2
+
+
+def _split_ns(n: Node) -> float:
+    return _carry(n.width - split_half(n) + 1)
 
 
 def shift_stages(n: Node) -> int:
@@ -195,11 +214,27 @@ def shift_stages(n: Node) -> int:
     return max(1, math.ceil(n.args[1].hi.bit_length() / LEVELS_PER_CYCLE))
 
 
-def _round_ns(n: Node) -> float:
-    # what follows the multiplexers: a rounding adder (shr_var), or nothing
+def _round_ns(n: Node, width: int | None = None) -> float:
+    # what follows the multiplexers: a rounding increment (shr_var) of
+    # `width` bits (all of them by default), or nothing
     if n.op == "shl_var" or n.params[0] is Rounding.TRUNCATE:
         return 0.0
-    return _carry(n.width + 1) + (LUT_NS if n.params[0] is Rounding.CONVERGENT else 0.0)
+    bits = n.width + 1 if width is None else width
+    return _carry(bits) + (LUT_NS if n.params[0] is Rounding.CONVERGENT else 0.0)
+
+
+def split_rounding(n: Node, budget_ns: float) -> bool:
+    """A variable shift's rounding too wide for a cycle: its increment in
+    two halves, a cycle each (as :func:`split_adder`)."""
+    return n.kind == "shift" and _round_ns(n) > budget_ns
+
+
+def _shift_timing(n: Node, budget_ns: float) -> tuple[int, float]:
+    """A variable shift's cycles from its start to its value, and the
+    value's arrival in that cycle."""
+    if split_rounding(n, budget_ns):
+        return shift_stages(n) + 1, _round_ns(n, n.width + 1 - split_half(n))
+    return shift_stages(n), _round_ns(n)
 
 
 def iterations(n: Node) -> int:
@@ -289,14 +324,18 @@ class Schedule:
             if n.kind in ("input", "const"):
                 continue
             reads = max((self.read_ns(a, s.start) for a in n.args), default=0.0)
-            if n.kind in ("wire", "alu"):
+            if split_adder(n, self.budget_ns):
+                if reads > 0 or s.cycle != s.start + 1 or s.arrival_ns != _split_ns(n):
+                    raise ScheduleError(f"{n!r}: a split adder misplaced")
+            elif n.kind in ("wire", "alu"):
                 if s.start != s.cycle:
                     raise ScheduleError(f"{n!r}: chained logic spans cycles")
                 want = reads + delay_ns(n)
                 if abs(want - s.arrival_ns) > 1e-9:
                     raise ScheduleError(f"{n!r}: arrival {s.arrival_ns} ns, logic says {want}")
             elif n.kind == "shift":
-                if reads > 0 or s.cycle != s.start + shift_stages(n):
+                if reads > 0 or (s.cycle - s.start, s.arrival_ns) != _shift_timing(
+                        n, self.budget_ns):
                     raise ScheduleError(f"{n!r}: shift stages misplaced")
             else:
                 if reads + MUX_NS > self.budget_ns:
@@ -402,6 +441,9 @@ def _place(sched: Schedule, n: Node, taken: dict) -> Slot:
     def reads(c):
         return max(sched.read_ns(a, c) for a in n.args)
 
+    if split_adder(n, budget):  # from registers, half a cycle, the carry, the other half
+        c = first if reads(first) == 0 else first + 1
+        return Slot(c, c + 1, _split_ns(n))
     if n.kind in ("wire", "alu"):
         own = delay_ns(n)
         if own > budget:
@@ -411,7 +453,8 @@ def _place(sched: Schedule, n: Node, taken: dict) -> Slot:
         return Slot(c, c, reads(c) + own)
     if n.kind == "shift":
         c = first if reads(first) == 0 else first + 1
-        return Slot(c, c + shift_stages(n), _round_ns(n))
+        cycles, arrival = _shift_timing(n, budget)
+        return Slot(c, c + cycles, arrival)
     # a shared unit: the first cycle from `first` with operands in time and
     # a unit free for all the cycles it needs
     kind = unit_kind(n)

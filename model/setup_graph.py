@@ -425,10 +425,15 @@ class SetupGraph(ArcGraph):
         k_out = inv_m_out = None
         if cfg.method.mode is Mode.PER_TRIANGLE and not cfg.method.linear:
             w = self.scaled(dy01, 0).div(self.scaled(dy02, 0))
-            nc = [self.lane(n[0][i] + w.scale_fixed(self.lane(n[2][i] - n[0][i], "difference"),
-                                                    self.rnd), "value") for i in range(LANES)]
+            # a point of the chord between two unit normals: |nc| <= 1, and the
+            # state format holds it (its squares' sum within int64 at any width)
+            st = cfg.formats.state
+            nc = [(n[0][i] + w.scale_fixed(self.lane(n[2][i] - n[0][i], "difference"),
+                                           self.rnd)).within(st.min_int, st.max_int, "chord point")
+                  for i in range(LANES)]
             inv_norm = self.scaled(_sum([v * v for v in nc]), -2 * self.fs).recip().sqrt()
-            nc = [self.lane(inv_norm.scale_fixed(nc[i], self.rnd), "value")
+            nc = [inv_norm.scale_fixed(nc[i], self.rnd).within(st.min_int, st.max_int,
+                                                               "unit chord point")
                   for i in range(LANES)]
             x3 = self.chord_x(n[1], nc)
             abs_cross = mux(cross.lt(0), -cross, cross).within(0, max(-cross.lo, cross.hi),

@@ -32,6 +32,8 @@ from arcshade.model.schedule import (
     least_interval,
     mul_class,
     schedule,
+    split_adder,
+    split_rounding,
     unit_uses,
 )
 from arcshade.sim.verilog import LINT_WAIVERS
@@ -46,7 +48,8 @@ BITS = 18
 def every_kind() -> Graph:
     """A graph with every operation and unit kind: Scaled arithmetic (a
     quotient, a root, products, normalising shifts), products of one, two
-    and four tiles, signed and unsigned, shifts of each rounding, and an
+    and four tiles, signed and unsigned, shifts of each rounding, adders and
+    roundings split over two cycles, floor division and remainders, and an
     output that is an input."""
     g = Graph()
     x = ScaledNode(g.input("xm", 0, (1 << BITS) - 1), g.input("xe", -60, 10), BITS)
@@ -66,6 +69,11 @@ def every_kind() -> Graph:
     g.output("root", isqrt_of((v + (1 << 26)) * 3))
     g.output("quotient", div(g.const(1 << 40), mux(y.mant.eq(0), 1, y.mant)))
     g.output("length", bitlen(x.mant))
+    # words too wide for one cycle's carry chain: split adders and roundings
+    big = g.input("big", -(2**58), 2**58)
+    g.output("wide_sum", big + (big - v))
+    g.output("wide_round", big.shr(s, Rounding.CONVERGENT))
+    g.output("wide_half", big.shr(s, Rounding.HALF_UP))
     q, r = divmod_floor(v, mux(y.mant.eq(0), 1, y.mant))
     g.output("floor_q", q)
     g.output("floor_r", r)
@@ -96,6 +104,8 @@ def test_schedule_keeps_units_and_budget(graph, units):
     """No unit kind has more units than given, no unit two nodes in one
     cycle, no cycle more chained logic than the budget (``check``), and the
     outputs come in the schedule's length."""
+    assert any(split_adder(n, BUDGET_NS) for n in graph.live())
+    assert any(split_rounding(n, BUDGET_NS) for n in graph.live())
     sched = schedule(graph, units)
     sched.check()
     for kind in {s.unit[0] for s in sched.slots.values() if s.unit}:
