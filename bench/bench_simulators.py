@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 from arcshade.model.config import PipelineConfig
-from arcshade.model.cycles import cycle_model, output_latency
+from arcshade.model.cycles import pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scene_file import default_scene
@@ -40,7 +40,7 @@ def time_golden(scene, cfg, repeat=5):
         t = time.perf_counter()
         verts, frame = prepare(scene, cfg)
         gold = golden(frame, cfg)
-        cyc = cycle_model(frame, cfg.timing, output_latency(cfg))
+        cyc = pipeline_cycles(frame, cfg)
         best = min(best, time.perf_counter() - t)
     return best, verts, frame, gold, cyc
 
@@ -114,7 +114,7 @@ def main() -> int:
         t = time.perf_counter()
         verts, frame = prepare(big, cfg)
         gold = golden(frame, cfg)
-        cyc = cycle_model(frame, cfg.timing, output_latency(cfg))
+        cyc = pipeline_cycles(frame, cfg)
         t_model = time.perf_counter() - t
         res = run_rtl("verilator", frame, verts, big.normals, cfg, gold, cyc)
         wall = time.perf_counter() - t

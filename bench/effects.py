@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from arcshade.model.config import PipelineConfig
-from arcshade.model.cycles import cycle_model, output_latency
+from arcshade.model.cycles import pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scene_file import load_scene, screen_triangles
@@ -52,7 +52,7 @@ def measure(scene, cfg, verts, frame, skip, say) -> dict:
         t = time.perf_counter()
         gold = golden(frame, cfg)
         best = min(best, time.perf_counter() - t)
-    cyc = cycle_model(frame, cfg.timing, output_latency(cfg))
+    cyc = pipeline_cycles(frame, cfg)
     row = {"lanes": cfg.effects.lane_count, "lane_names": cfg.effects.lane_names,
            "units": cfg.effects.units, "cycles": cyc.total, "golden_s": best}
     if "verilator" not in skip:

@@ -1,14 +1,14 @@
-"""What more latency buys the setup and the row unit: their stages, the
-estimated delay of each, and the register bits the cut places, by
-elaboration alone (no synthesis).
+"""What more latency buys the row unit: its stages, the estimated delay of
+each, and the register bits the cut places, by elaboration alone (no
+synthesis). (The setup runs on a static schedule of shared units,
+``model/schedule.py``, and has no such cut.)
 
-    python bench/stage_depths.py [--setup 40,80,160] [--rows 16,32,64,128]
+    python bench/stage_depths.py [--rows 16,32,64,128]
 
-For each latency, :func:`arcshade.hdl.stages.pipelined` cuts the block's
-logic as the RTL does (``setup_cycles`` for the setup, ``row_latency`` for
-the row unit; the other settings at the defaults) into the stages that
-latency leaves its logic (the latency less the input register, the edge
-cycles and the queue's two), and its
+For each latency, :func:`arcshade.hdl.stages.pipelined` cuts the row
+unit's logic as the RTL does (``row_latency``; the other settings at the
+defaults) into the stages that latency leaves its logic (the latency less
+the queue's two), and its
 :class:`~arcshade.hdl.stages.Stages` reports the stages, the budget per
 stage (the estimate, in ns of an ECP5 with routing: it ranks paths, nextpnr
 times them) and the bits of its delay registers. Those registers form
@@ -27,7 +27,6 @@ import math
 import sys
 from collections import defaultdict
 
-import arcshade.hdl.pipeline as pipeline
 import arcshade.hdl.row_unit as row_unit
 from amaranth.hdl import Fragment
 from arcshade.model.config import PipelineConfig
@@ -51,7 +50,7 @@ def delay_lines(cut) -> list[tuple[int, int, int]]:
 
 def measure(block: str, cfg: PipelineConfig, long: int) -> dict:
     cuts = []
-    mod = pipeline if block == "setup" else row_unit
+    mod = row_unit
     real = mod.pipelined
 
     def keep(build, stages, key=None, interval=1, valid=None):
@@ -61,8 +60,7 @@ def measure(block: str, cfg: PipelineConfig, long: int) -> dict:
 
     mod.pipelined = keep
     try:
-        top = pipeline.TriangleSetup(cfg, 256, 256) if block == "setup" else \
-            row_unit.RowUnit(cfg, 256, 256)
+        top = row_unit.RowUnit(cfg, 256, 256)
         Fragment.get(top, None)
     finally:
         mod.pipelined = real
@@ -82,20 +80,18 @@ def measure(block: str, cfg: PipelineConfig, long: int) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--setup", default="40,80,160", help="setup_cycles to cut the setup at")
     ap.add_argument("--rows", default="16,32,64,128", help="row_latency to cut the row unit at")
     ap.add_argument("--long", type=int, default=8,
                     help="delay lines of this many stages or more count as block RAM "
                     "(default 8)")
     args = ap.parse_args()
-    runs = [("setup", "setup_cycles", int(v)) for v in filter(None, args.setup.split(","))]
-    runs += [("row unit", "row_latency", int(v)) for v in filter(None, args.rows.split(","))]
+    runs = [("row unit", "row_latency", int(v)) for v in filter(None, args.rows.split(","))]
     print(f"{'block':<10}{'latency':>22}{'stages':>8}{'ns/stage':>10}{'MHz':>7}"
           f"{'register bits':>15}{f'in lines >= {args.long}':>16}{'DP16KD':>8}")
     for block, name, value in runs:
         print(f"    {block}, {name} {value}", file=sys.stderr, flush=True)
         cfg = PipelineConfig().replace(timing={name: value})
-        r = measure("setup" if block == "setup" else "rows", cfg, args.long)
+        r = measure("rows", cfg, args.long)
         print(f"{block:<10}{f'{name} {value}':>22}{r['stages']:8d}{r['budget_ns']:10.1f}"
               f"{1e3 / r['budget_ns']:7.1f}{r['registers']:15d}{r['long_bits']:16d}"
               f"{r['rams']:8d}", flush=True)

@@ -21,7 +21,7 @@ import sys
 import time
 
 from arcshade.model.config import PipelineConfig
-from arcshade.model.cycles import cycle_model, output_latency
+from arcshade.model.cycles import pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scene_file import default_scene
@@ -77,7 +77,7 @@ def main() -> int:
         verts = scene.quantised_verts(sb)
         frame = Frame.build(verts, scene.normals, n, n, sb)
         gold = golden(frame, cfg)
-        cyc = cycle_model(frame, cfg.timing, output_latency(cfg))
+        cyc = pipeline_cycles(frame, cfg)
         say(f"{name}: running {cyc.total} cycles")
         res = run_rtl("verilator", frame, verts, scene.normals, cfg, gold, cyc)
         rate = res.cycles_rtl / res.sim_seconds

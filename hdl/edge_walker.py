@@ -15,7 +15,8 @@ floor division per edge and row:
 
 ``need`` falls by ``dx one`` from one row to the next, so each numerator
 moves by a constant ``delta``. The setup divides twice per edge, the first
-row's numerator and ``delta`` (quotient and remainder each); a row then
+row's numerator and ``delta`` (quotient and remainder each:
+``model/setup_graph.SetupGraph.walker_start``); a row then
 adds the step's quotient and remainder to its own, and carries one when the
 remainders reach ``d``: ``(n + delta) // d = n // d + delta // d + c``,
 ``c = (n % d + delta % d >= d)``. The row unit has no divider.
@@ -28,10 +29,9 @@ from amaranth.lib import data
 from arcshade.model.config import PipelineConfig
 from arcshade.model.raster import centre
 
-from .divider import divmod_floor
 from .fixed import fixed_shape, node
 
-__all__ = ["walker_layout", "walker_start", "walker_next", "span_bounds", "covers_screen",
+__all__ = ["walker_layout", "walker_next", "span_bounds", "covers_screen",
            "row_flags", "FAR"]
 
 #: the raster's "no bound yet": every walked row of a live triangle crosses a
@@ -62,31 +62,6 @@ def walker_layout(cfg: PipelineConfig) -> data.StructLayout:
         "left": unsigned(1),  # alpha > 0: a bound on lo
         "right": unsigned(1),  # alpha < 0: a bound on hi; neither: horizontal
     })
-
-
-def walker_start(m: Module, cfg: PipelineConfig, a, b, y_first) -> dict:
-    """The walker of raster edge ``a -> b`` (each ``(x, y)``, the inside on
-    its left) at row ``y_first``: a dict of values for :func:`walker_layout`."""
-    bound_bits, divisor_bits, step_bits = _widths(cfg)
-    s = cfg.formats.subpixel_bits
-    one, half = 1 << s, (1 << s) >> 1
-    (ax, ay), (bx, by) = a, b
-    dx, dy = node(m, Value.cast(bx) - ax), node(m, Value.cast(by) - ay)
-    top_left = (dy < 0) | ((dy == 0) & (dx > 0))
-    thresh = Mux(top_left, 0, 1)
-    py = node(m, centre(Value.cast(y_first), s))
-    need = node(m, thresh - (dx * (py - ay) - dy * (half - ax)))
-    left, right = node(m, dy < 0), node(m, dy > 0)  # alpha = -dy one
-    d = node(m, Mux(dy < 0, -dy, dy) * one, unsigned(divisor_bits))
-    # a horizontal edge keeps d = 0 in its numerator and divides by 1
-    divisor = node(m, Mux(d == 0, 1, d), unsigned(divisor_bits))
-    num = node(m, Mux(left, need + d - 1, d - need), signed(bound_bits))
-    # need falls by dx one a row, so the numerator moves by -+ dx one
-    delta = node(m, Mux(left, -dx, dx) * one, signed(step_bits))
-    bound, rem = divmod_floor(m, num, divisor)
-    step, rem_step = divmod_floor(m, delta, divisor)
-    return {"bound": bound, "rem": rem, "step": step, "rem_step": rem_step,
-            "divisor": divisor, "left": left, "right": right}
 
 
 def walker_next(m: Module, walker, bound, rem) -> tuple[Value, Value]:

@@ -2,51 +2,37 @@
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Signal
+from amaranth.hdl import Module
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
 from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
+from arcshade.model.setup_graph import setup_latency, setup_schedule
 
 from .normalise_unit import NormaliseUnit
 from .records import pixel_layout, span_start_layout
 from .row_unit import RowUnit
+from .scheduled_unit import ScheduledUnit
 from .shading_unit import ShadingUnit
 from .span_recurrence import SpanRecurrence
-from .stages import pipelined
-from .timed_queue import RAM_LEAD, TimedQueue
-from .triangle_setup import (
-    EDGE_CYCLES,
-    assign,
-    setup_layout,
-    shared_triangle_setup,
-    triangle_layout,
-    triangle_setup,
-)
+from .triangle_setup import setup_layout, triangle_layout
 
 __all__ = ["TriangleSetup", "Pipeline", "PixelUnits", "pixel_units"]
 
 
 class TriangleSetup(wiring.Component):
-    """Accepts a triangle every ``timing.setup_interval`` cycles and offers
-    its setup record (sorted vertices, per-edge recurrences, the polygon's
-    coefficient) ``timing.setup_cycles`` later, with up to
-    ``timing.setup_queue`` triangles in flight or waiting.
+    """The triangle setup: a triangle record in, its setup record (sorted
+    vertices, the raster's walkers, per-edge recurrences, the polygon's
+    coefficient, row 0's flags) out.
 
-    An accepted triangle is held in a register. When the timing leaves room
-    (``setup_interval >= 3`` and ``setup_cycles >= 4``: the default's 12 and
-    40 do), one edge datapath forms the three edges after acceptance, one
-    every :attr:`edge_spacing` cycles (4 by default); the edge arithmetic is
-    most of the setup's multipliers, so this divides them by nearly three.
-    Otherwise three copies form the record in the cycle after acceptance.
-    The logic is a pipeline (:func:`~arcshade.hdl.stages.pipelined`) whose
-    stages ``edge_spacing`` apart share their multipliers.
-
-    The accepted triangle is written into a :class:`TimedQueue` at once,
-    and its record when the logic has formed it, so the stage accepts in
-    exactly the cycles a queue written on acceptance would, and offers each
-    record ``setup_cycles`` after acceptance. The logic reads a register,
-    not the input port, and the row unit reads the queue's entries, not the
-    logic.
+    One :class:`~arcshade.hdl.scheduled_unit.ScheduledUnit` runs the
+    setup's graph (:func:`~arcshade.model.setup_graph.triangle_graph`) in a
+    modulo schedule: a triangle may enter on every ``setup_interval``-th
+    cycle, its record is offered :func:`setup_latency` cycles later, and at
+    most ``setup_queue`` triangles are in flight or waiting for the row
+    unit. The schedule binds the graph's products to as few multipliers of
+    each class as the interval needs, its quotients and roots to pipelined
+    digit recurrences, and keeps every cycle's logic within the budget of
+    :mod:`arcshade.model.schedule`.
 
     Parameters
     ----------
@@ -69,90 +55,26 @@ class TriangleSetup(wiring.Component):
             "o": Out(stream.Signature(setup_layout(cfg))),
         })
 
-    @property
-    def shares_edges(self) -> bool:
-        """One edge datapath serves the three edges, one per cycle: the held
-        triangle stays for them (``setup_interval >= 3``), and the queue
-        behind them keeps a latency of at least one cycle
-        (``setup_cycles - 3 >= 1``)."""
-        t = self.cfg.timing
-        return t.setup_interval >= EDGE_CYCLES and t.setup_cycles > EDGE_CYCLES
-
-    @property
-    def edge_spacing(self) -> int:
-        """Cycles between the edges that the edge datapath forms: as many as
-        leave each edge's inputs that far from every other's, the next
-        triangle's too (``3 * spacing <= setup_interval``), so that stages
-        as far apart share their multipliers; and a cycle of the latency
-        after them. 1 without the shared datapath."""
-        t = self.cfg.timing
-        if not self.shares_edges:
-            return 1
-        spacing = t.setup_interval // EDGE_CYCLES
-        while (EDGE_CYCLES - 1) * spacing + 1 >= t.setup_cycles:
-            spacing -= 1
-        return spacing
-
     def elaborate(self, platform):
         cfg, t = self.cfg, self.cfg.timing
-        if t.setup_cycles < 2:
-            raise ConfigError(f"timing.setup_cycles = {t.setup_cycles}: the RTL pipeline "
-                              "needs at least 2 (the setup's input register)")
         m = Module()
-        spacing = self.edge_spacing
-        cycles = (EDGE_CYCLES - 1) * spacing + 1 if self.shares_edges else 1
-        # the logic's pipeline stages: the latency left after the input
-        # register and the edge cycles, less the cycles the queue takes
-        # (two where the latency leaves them: its entries in block RAM)
-        depth = max(t.setup_cycles - cycles - RAM_LEAD, 0)
-        # an accepted triangle is written into the queue at once, and its
-        # record `cycles + depth` cycles later, when the logic has formed it
-        m.submodules.queue = queue = TimedQueue(setup_layout(cfg), t.setup_queue,
-                                                t.setup_cycles, free_on_read=True,
-                                                late=cycles + depth)
-        held = Signal(triangle_layout(cfg), reset_less=True)  # read while `pending`
-        pending = Signal()  # the edge cycles of `held` are running
-        step = Signal(range(EDGE_CYCLES))  # the edge they form next
-        phase = Signal(range(spacing))  # cycles until they form it
-        forming = Signal()  # an edge of `held` is formed in this cycle
-        si = t.setup_interval
-        cool = Signal(range(max(si, 2)))
-        m.d.comb += [
-            queue.i.valid.eq(self.i.valid & (cool == 0)),
-            self.i.ready.eq((cool == 0) & queue.i.ready),
-            forming.eq(pending & (phase == 0)),
-        ]
-        last = EDGE_CYCLES - 1 if self.shares_edges else 0
-        take = self.i.valid & self.i.ready
-        with m.If(take):
-            m.d.sync += [held.eq(self.i.payload), cool.eq(si - 1), pending.eq(1), step.eq(0),
-                         phase.eq(0)]
-        with m.Else():
-            with m.If(cool != 0):
-                m.d.sync += cool.eq(cool - 1)
-            with m.If(forming & (step == last)):
-                m.d.sync += pending.eq(0)
-            with m.Elif(pending & (phase == spacing - 1)):
-                m.d.sync += [step.eq(step + 1), phase.eq(0)]
-            with m.Elif(pending):
-                m.d.sync += phase.eq(phase + 1)
-
-        def logic(lm):
-            if self.shares_edges:
-                return shared_triangle_setup(lm, cfg, held, step, forming, self.width,
-                                             self.height)
-            return triangle_setup(lm, cfg, held, self.width, self.height)
-
-        # the cycles that form an edge are `spacing` apart, and the last
-        # edge's is `spacing` before the next triangle's first (a triangle
-        # every `setup_interval`, the edge datapath used only three times)
-        m.submodules.logic, record, _ = pipelined(logic, depth,
-                                                   key=("setup", cfg, self.width, self.height),
-                                                   interval=spacing if self.shares_edges else si,
-                                                   valid=forming)
-        m.d.comb += assign(queue.late_payload, record)
-        wiring.connect(m, queue.o, wiring.flipped(self.o))
+        sched = setup_schedule(cfg, self.width, self.height)
+        m.submodules.unit = unit = ScheduledUnit(
+            sched, queue=t.setup_queue, latency=setup_latency(cfg, self.width, self.height))
+        m.d.comb += [unit.i.valid.eq(self.i.valid), self.i.ready.eq(unit.i.ready),
+                     self.o.valid.eq(unit.o.valid), unit.o.ready.eq(self.o.ready)]
+        for name in sched.graph.inputs:
+            m.d.comb += unit.i.payload[name].eq(_field(self.i.payload, name))
+        for name in sched.graph.outputs:
+            m.d.comb += _field(self.o.payload, name).eq(unit.o.payload[name])
         return m
+
+
+def _field(view, path: str):
+    """The field of a record view at a dotted path (``edges.0.walk.bound``)."""
+    for part in path.split("."):
+        view = view[int(part)] if part.isdigit() else view[part]
+    return view
 
 
 class Pipeline(wiring.Component):

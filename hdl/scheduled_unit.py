@@ -73,7 +73,7 @@ class ScheduledUnit(wiring.Component):
     ``queue`` entries, offered on ``o``, ``latency`` cycles after the input
     transfer (``length + 1`` at least, and by default). A run starts only
     where the queue will have room for it (the runs in flight and the
-    entries queued never exceed it).
+    entries queued never exceed it), from the cycle after an entry leaves.
 
     Without an interval a run starts once the one before has left its last
     cycle: runs are ``length + 1`` cycles apart at best. With one (a modulo
@@ -137,16 +137,19 @@ class ScheduledUnit(wiring.Component):
             queue = _OneEntry(self.out_layout.size)
             m.submodules.queue = queue
         credits = Signal(range(self.queue + 1), init=self.queue)
+        # (the credit an output's leaving returns counts from the next cycle:
+        # no path from o.ready to the input's handshake)
         leave = self.o.valid & self.o.ready
-        room = (credits != 0) | leave
+        room = credits != 0
         if sched.ii:  # runs start on the interval's grid, overlapping
             grid = Signal(range(sched.ii))
             m.d.sync += grid.eq(Mux(grid == sched.ii - 1, 0, grid + 1))
-            m.d.comb += take.eq(self.i.valid & (grid == 0) & room)
+            m.d.comb += self.i.ready.eq((grid == 0) & room)
         else:  # one run at a time
-            m.d.comb += take.eq(self.i.valid & ~busy & room)
+            m.d.comb += self.i.ready.eq(~busy & room)
         m.d.sync += credits.eq(credits - take + leave)
-        m.d.comb += [self.i.ready.eq(take), self.o.valid.eq(queue.r_rdy),
+        # (ready never waits for valid: a stream's producer may rely on it)
+        m.d.comb += [take.eq(self.i.valid & self.i.ready), self.o.valid.eq(queue.r_rdy),
                      queue.r_en.eq(self.o.ready), self.o.payload.eq(queue.r_data)]
         inputs = Signal(self.in_layout, reset_less=True)
         with m.If(take):

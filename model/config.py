@@ -169,7 +169,10 @@ class Method(_Coerced):
 class Timing:
     """The intended RTL's timing, in clock cycles (see ``docs/design.md``).
 
-    setup_cycles : latency of one triangle's setup (divider, square root).
+    setup_cycles : latency of one triangle's setup, from its acceptance to
+        its record's offer: 0 (the default) for as many cycles as the
+        setup's schedule needs (``model/setup_graph.setup_latency``), or a
+        number at least that large.
     setup_interval : cycles between two triangles entering setup.
     setup_queue : triangles in setup or set up and waiting for the row unit.
     row_interval : cycles between two rows leaving the row unit (its edge
@@ -180,13 +183,12 @@ class Timing:
     pixel_latency : from a span's first step to its first pixel at the output.
     """
 
-    setup_cycles: int = 40
-    #: 12 rather than 8: the setup's stages four cycles apart share their
-    #: multipliers, so the default pipeline needs 147 MULT18X18D of the
-    #: LFE5U-85F's 156 (182 at 8), for 0.9 % more cycles on the default scene
-    #: (docs/synthesis.md)
+    setup_cycles: int = 0
     setup_interval: int = 12
-    setup_queue: int = 4
+    #: 24: the setup's schedule takes about 200 cycles a triangle, so some
+    #: 17 triangles are in flight at a triangle every 12 cycles; with 24
+    #: the default scene runs at 1.083 cycles a pixel, with 4 at 1.57
+    setup_queue: int = 24
     row_interval: int = 2
     row_latency: int = 16
     row_fifo: int = 16
@@ -222,7 +224,7 @@ class PipelineConfig:
             "formats.subpixel_bits": (f.subpixel_bits, 1, 8),
             "method.lookahead": (m.lookahead, 1, 16),
             "method.subdivide_depth": (m.subdivide_depth, 0, 8),
-            "timing.setup_cycles": (t.setup_cycles, 2, 10_000),
+            "timing.setup_cycles": (t.setup_cycles, 0, 10_000),
             "timing.setup_interval": (t.setup_interval, 1, 10_000),
             "timing.setup_queue": (t.setup_queue, 1, 1024),
             "timing.row_interval": (t.row_interval, 1, 1000),

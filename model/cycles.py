@@ -3,12 +3,14 @@
 The machine (``docs/design.md`` draws it) has three units joined by queues,
 and the model replays their hand-offs with ``o.ready`` held high:
 
-* **setup** -- a pipeline: it accepts a triangle every ``setup_interval``
-  cycles and has its coefficients ready ``setup_cycles`` after accepting it.
+* **setup** -- a modulo-scheduled pipeline: it accepts a triangle on a
+  grid of ``setup_interval`` cycles (counted from the first acceptance) and
+  has its record ready ``setup_cycles`` after accepting it
+  (:func:`pipeline_cycles` takes the latency from the setup's schedule).
   At most ``setup_queue`` triangles are in it or waiting for the row unit,
-  so a triangle is accepted only when the row unit has taken the one
-  ``setup_queue`` places ahead (setup of later triangles overlaps the rows of
-  earlier ones).
+  so a triangle is accepted only after the row unit has taken the one
+  ``setup_queue`` places ahead, at the first grid cycle from the cycle
+  after (setup of later triangles overlaps the rows of earlier ones).
 * **row unit** -- takes a set-up triangle when it has issued every row of the
   previous one, then issues one row every ``row_interval`` cycles: every row
   the triangle's edges walk, including rows above the screen or with no
@@ -30,6 +32,7 @@ The replay is a loop over rows (not pixels): a few microseconds per row.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +41,7 @@ from .config import Interpolation, Timing
 from .geometry import Frame
 from .normalise import rsqrt_plan
 
-__all__ = ["CycleReport", "cycle_model", "output_latency"]
+__all__ = ["CycleReport", "cycle_model", "output_latency", "pipeline_cycles"]
 
 
 @dataclass(frozen=True)
@@ -111,11 +114,27 @@ def output_latency(cfg) -> int:
     return norm + cfg.effects.shade_latency
 
 
+def pipeline_cycles(frame: Frame, cfg) -> CycleReport:
+    """:func:`cycle_model` of ``frame`` in ``cfg``'s pipeline: the setup's
+    latency as its schedule gives it for the frame's screen
+    (:func:`~arcshade.model.setup_graph.setup_latency`), and every pixel's
+    :func:`output_latency`."""
+    from .setup_graph import setup_latency
+
+    r = frame.raster
+    timing = dataclasses.replace(cfg.timing,
+                                 setup_cycles=setup_latency(cfg, r.width, r.height))
+    return cycle_model(frame, timing, output_latency(cfg))
+
+
 def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleReport:
     """Replay the RTL's schedule for ``frame``'s triangle stream;
     ``shade_latency`` is what every pixel spends after the span unit's
     ``pixel_latency`` (:func:`output_latency` of the configuration)."""
     ls, si, sq = timing.setup_cycles, timing.setup_interval, timing.setup_queue
+    if ls < 1:
+        raise ValueError("cycle_model: timing.setup_cycles unresolved (0); pipeline_cycles "
+                         "takes it from the setup's schedule")
     ir, lr = timing.row_interval, timing.row_latency
     depth, lp = timing.row_fifo, timing.pixel_latency + shade_latency
     r = frame.raster
@@ -133,7 +152,9 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
     for i, n in enumerate(nrows):
         setup_begin += si
         if i >= sq:
-            setup_begin = max(setup_begin, taken[i - sq])
+            # the place triangle i - sq took is free from the cycle after
+            setup_begin = max(setup_begin, taken[i - sq] + 1)
+            setup_begin = -(-setup_begin // si) * si  # on the interval's grid
         row_start = max(setup_begin + ls, row_end)
         late_setup = setup_begin + ls > row_end  # the row unit waited for this triangle
         taken.append(row_start)

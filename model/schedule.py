@@ -290,6 +290,16 @@ class Schedule:
     def interval(self) -> int:
         return self.ii if self.ii else self.length + 1
 
+    @property
+    def multiplier_tiles(self) -> int:
+        """The DSP tiles of the schedule's multipliers: each class's units
+        times its tiles."""
+        tiles = {}
+        for n in self.graph.live():
+            if n.kind == "mul":
+                tiles[mul_class(n)] = mul_tiles(n)
+        return sum(self.counts[k] * t for k, t in tiles.items())
+
     def slot_of(self, cycle: int) -> int:
         """The reservation a unit's use in ``cycle`` takes: the cycle, or
         its place in the interval of a modulo schedule."""

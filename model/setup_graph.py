@@ -11,16 +11,26 @@ golden model's integers (``tests/test_setup_graph.py``), and
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from .config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig, SetupFormula
+from .config import (
+    OFFSET_RECIP_BITS,
+    ConfigError,
+    Form,
+    Interpolation,
+    Mode,
+    PipelineConfig,
+    SetupFormula,
+)
 from .geometry import EDGE_ENDS
 from .opgraph import Graph, Node, ScaledNode, divmod_floor, maximum, minimum, mux
 from .opgraph import div as divide
 from .recurrence import FixedOps
 
 __all__ = ["ArcGraph", "SetupGraph", "edge_graph", "edge_inputs", "triangle_graph", "record_lanes",
-           "chord_limit", "LANES"]
+           "chord_limit", "setup_schedule", "setup_latency", "LANES"]
 
 LANES = 3
 #: integer bits that lane words carry above the state format
@@ -505,3 +515,26 @@ def triangle_graph(cfg: PipelineConfig, width: int, height: int) -> Graph:
     for path, v in SetupGraph(g, cfg, width, height).build(tri, x, y, n).items():
         g.output(path, v)
     return g
+
+
+@functools.cache
+def setup_schedule(cfg: PipelineConfig, width: int, height: int):
+    """The modulo schedule of :func:`triangle_graph` on which the RTL's
+    setup runs: a triangle every ``setup_interval`` cycles, on as few units
+    as that needs (:data:`~arcshade.model.schedule.FEWEST`)."""
+    from .schedule import FEWEST, schedule
+
+    return schedule(triangle_graph(cfg, width, height), FEWEST,
+                    interval=cfg.timing.setup_interval)
+
+
+def setup_latency(cfg: PipelineConfig, width: int, height: int) -> int:
+    """Cycles from a triangle's acceptance to its setup record's offer:
+    ``timing.setup_cycles`` where it is set (at least what the schedule
+    needs), else the schedule's own latency."""
+    need = setup_schedule(cfg, width, height).length + 1
+    given = cfg.timing.setup_cycles
+    if given and given < need:
+        raise ConfigError(f"timing.setup_cycles = {given}: the setup's schedule needs {need} "
+                          "cycles for this configuration (0: as many as it needs)")
+    return given or need

@@ -18,7 +18,7 @@ from arcshade.model.algorithm import float_method
 from arcshade.model.budget import Budget, error_budget
 from arcshade.model.concurrent import concurrently
 from arcshade.model.config import Interpolation, PipelineConfig
-from arcshade.model.cycles import CycleReport, cycle_model, output_latency
+from arcshade.model.cycles import CycleReport, output_latency, pipeline_cycles
 from arcshade.model.effects import (
     INTENSITY_OUTPUT,
     Effects,
@@ -219,7 +219,7 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
         progress.done("golden")
         reference = ideal_equal_angle(frame_n, gold.interp.row, gold.interp.x)
         progress.done("reference")
-        cycles = cycle_model(frame, cfg.timing, output_latency(cfg))
+        cycles = pipeline_cycles(frame, cfg)
         progress.done("cycles")
         report = _effects_report(fx, fx, split, effects == "all")
         report.update({
@@ -250,7 +250,7 @@ def simulate(scene: ScreenTriangles, cfg: PipelineConfig, progress: Progress,
         progress.done("normals")
     budget = error_budget(frame, cfg_n, gold_n, algo)
     progress.done("budget")
-    cycles = cycle_model(frame, cfg.timing, output_latency(cfg))
+    cycles = pipeline_cycles(frame, cfg)
     progress.done("cycles")
     full = effects_for(scene, PipelineConfig(), "all")
     report = _effects_report(fx, full, split, effects == "all")

@@ -81,14 +81,14 @@ GRIDS = {
         "setup": ["corrected"],
         "interpolation": ["phong", "gouraud"],
     },
-    # on a dense mesh (scenes/dense.toml): the setup's interval, the
-    # triangles it holds in flight and the row unit's interval, whose price
-    # is cycles where the setup bounds the frame; one at a time around the
-    # base (the queue of 4 holds the default at 10 cycles a triangle
-    # whatever the interval), so a base of --config sets the others
+    # on a dense mesh (scenes/dense.toml): the setup's interval (which sets
+    # its units), the triangles it holds in flight (its latency is about 200
+    # cycles) and the row unit's interval, whose price is cycles where the
+    # setup bounds the frame; one at a time around the base, so a base of
+    # --config sets the others
     "setup": {
         "setup_interval": [2, 4, 8],
-        "setup_queue": [8, 16, 24],
+        "setup_queue": [16, 48, 96],
         "row_interval": [1],
     },
     "full": {

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from arcshade.model.algorithm import FloatArith
 from arcshade.model.config import ConfigError, PipelineConfig
-from arcshade.model.cycles import cycle_model, output_latency
+from arcshade.model.cycles import pipeline_cycles
 from arcshade.model.effects import INTENSITY_OUTPUT, shade_words, vertex_intensities
 from arcshade.model.fixed import Rounding
 from arcshade.model.geometry import Frame
@@ -143,7 +143,7 @@ def test_gouraud_rtl_is_bit_and_cycle_exact(tmp_path):
     scene = ScreenTriangles(scene.width, scene.height, scene.verts,
                             vertex_intensities(scene.normals, _effects("two-lanes")))
     frame, res = check(GOURAUD, scene, tmp_path)
-    assert res.cycles_model == cycle_model(frame, GOURAUD.timing, output_latency(GOURAUD)).total
+    assert res.cycles_model == pipeline_cycles(frame, GOURAUD).total
 
 
 # -- the run -----------------------------------------------------------------

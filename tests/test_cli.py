@@ -157,9 +157,9 @@ BAD_CONFIGS = [
     ("[method]\nsetup = 'exact'\n", "float64 reference"),
     ("[pipeline]\n", "unknown section [pipeline]"),
     ("[timing]\nrow_fifo = 0\n", "timing.row_fifo = 0"),
-    # the RTL's own registers: the setup's input, the span start's queue, the
-    # span unit's output stage
-    ("[timing]\nsetup_cycles = 1\n", "timing.setup_cycles = 1 is outside [2, 10000]"),
+    # the RTL's own registers: the setup's schedule, the span start's queue,
+    # the span unit's output stage
+    ("[timing]\nsetup_cycles = 1\n", "timing.setup_cycles = 1: the setup's schedule needs"),
     ("[timing]\nrow_latency = 1\n", "timing.row_latency = 1 is outside [2, 1000]"),
     ("[timing]\npixel_latency = 0\n", "timing.pixel_latency = 0 is outside [1, 1000]"),
     ("[formats]\nguard = 3\n", "formats.guard: unknown key"),

@@ -1,19 +1,27 @@
-"""The cycle model on hand-counted streams (default timing: setup latency
-40, a new triangle every 12 cycles, 4 in setup; a row every 2 cycles, start
-values 16 cycles after issue, 16 queued; pixels out 4 cycles after their
-step)."""
+"""The cycle model on hand-counted streams (the default timing with a setup
+latency of 40: a new triangle every 12 cycles, 4 in setup; a row every 2
+cycles, start values 16 cycles after issue, 16 queued; pixels out 4 cycles
+after their step), and on the default scene with the setup's scheduled
+latency."""
 
 from __future__ import annotations
 
 import numpy as np
-from arcshade.model.config import PipelineConfig, Timing
-from arcshade.model.cycles import cycle_model
+from arcshade.model import config
+from arcshade.model.config import PipelineConfig
+from arcshade.model.cycles import cycle_model, pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.scene_file import default_scene
 
 from .conftest import frame_of
 
 UP = np.array([0.0, 0.0, 1.0])
+
+
+def Timing(**changes) -> config.Timing:  # noqa: N802 (the class it stands for)
+    """The default timing with the hand counts' setup: a latency of 40,
+    4 triangles in it."""
+    return config.Timing(**{"setup_cycles": 40, "setup_queue": 4, **changes})
 
 
 def frame(tris_px, width=64, height=16):
@@ -77,13 +85,15 @@ def test_setup_bound_stream_of_single_pixels():
 
 def test_setup_queue_bound_stream_of_single_pixels():
     # at a triangle every 8 cycles the fifth must wait until the row unit
-    # takes the first (at 40), so triangle i (i >= 4) is set up by
-    # 8 i + 48; its pixel steps 16 cycles later and leaves 4 after that:
-    # total 8 n + 61.
+    # takes the first (at 40): its place is free from 41, and the next cycle
+    # of the grid of 8 is 48. So triangle i (i >= 4) is accepted at
+    # 8 i + 16 and set up by 8 i + 56; its pixel steps 16 cycles later and
+    # leaves 4 after that: total 8 (n - 1) + 77.
     n = 6
     c = cycle_model(frame([dot(2 * i) for i in range(n)]), Timing(setup_interval=8))
     assert c.pixels == n
-    assert c.total == 8 * n + 61
+    assert c.pixel_cycle.tolist()[4:] == [8 * i + 76 for i in (4, 5)]
+    assert c.total == 8 * (n - 1) + 77
 
 
 def test_pixels_off_screen_left_are_stepped_not_output():
@@ -110,7 +120,7 @@ def test_a_later_shading_unit_delays_the_frame_by_its_latency():
     """The shading unit's latency only delays each pixel: the replay with
     it equals the replay without it, moved by as much."""
     f = frame_of(default_scene(64))
-    timing = PipelineConfig().timing
+    timing = Timing()
     base = cycle_model(f, timing)
     for extra in (1, 7):
         later = cycle_model(f, timing, extra)
@@ -120,7 +130,7 @@ def test_a_later_shading_unit_delays_the_frame_by_its_latency():
 
 def test_default_scene_meets_the_throughput_target():
     """At most 1.10 cycles per shaded pixel on the default scene."""
-    c = cycle_model(frame_of(default_scene()), PipelineConfig().timing)
+    c = pipeline_cycles(frame_of(default_scene()), PipelineConfig())
     assert c.per_pixel <= 1.10
     # the span unit's busy cycles are a lower bound
     assert c.total >= c.span_busy
@@ -134,7 +144,7 @@ def test_the_report_says_which_unit_bounds_the_frame():
     the last pixel's."""
     timing = PipelineConfig().timing
     for size, bound in ((256, "pixels"), (64, "setup")):
-        c = cycle_model(frame_of(default_scene(size)), timing)
+        c = pipeline_cycles(frame_of(default_scene(size)), PipelineConfig())
         assert c.bound_by == bound, (size, c.to_dict())
         first_span = min(c.pixel_cycle) - timing.pixel_latency  # no wait before it
         assert c.wait_setup + c.wait_rows + c.span_busy + first_span < c.total

@@ -7,25 +7,21 @@ import itertools
 
 import numpy as np
 import pytest
-from amaranth.hdl import Mux, Signal
+from amaranth.hdl import Signal
 from arcshade.hdl.edge_walker import (
     _widths,
     row_flags,
     span_bounds,
     walker_layout,
     walker_next,
-    walker_start,
 )
 from arcshade.hdl.fixed import fixed_shape
-from arcshade.hdl.triangle_setup import (
-    raster_reversed,
-    sort_vertices,
-    triangle_fields,
-    triangle_layout,
-)
 from arcshade.model.config import PipelineConfig
 from arcshade.model.geometry import EDGE_ENDS
+from arcshade.model.opgraph import Graph, mux
+from arcshade.model.opgraph import evaluate as evaluate_graph
 from arcshade.model.raster import first_row, rasterise
+from arcshade.model.setup_graph import SetupGraph
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -49,29 +45,42 @@ def oriented(verts) -> np.ndarray:
     return v[[0, 2, 1]] if area < 0 else v
 
 
+def walker_starts(cfg: PipelineConfig, tris) -> dict:
+    """The setup's walkers (its graph, :meth:`SetupGraph.walker_start`) of
+    each oriented triangle's three directed edges at its first row:
+    ``{(edge, field): (T,) int64}``."""
+    s = cfg.formats.subpixel_bits
+    coord = cfg.formats.coord
+    g = Graph()
+    xs = [g.input(f"x{k}", coord.min_int, coord.max_int) for k in range(3)]
+    ys = [g.input(f"y{k}", coord.min_int, coord.max_int) for k in range(3)]
+    y_first = g.input("y_first", -(1 << 13), (1 << 13) - 1)
+    sg = SetupGraph(g, cfg, SCREEN, 1 << 13)
+    for e in range(3):
+        start = sg.walker_start((xs[e], ys[e]), (xs[(e + 1) % 3], ys[(e + 1) % 3]), y_first)
+        for k, v in start.items():
+            g.output(f"{e}.{k}", v)
+    inputs = {f"x{k}": np.array([v[k, 0] for v in tris]) for k in range(3)}
+    inputs |= {f"y{k}": np.array([v[k, 1] for v in tris]) for k in range(3)}
+    inputs["y_first"] = np.array([first_row(v[:, 1].min(), s) for v in tris])
+    return {tuple(k.split(".")): v for k, v in evaluate_graph(g, inputs, check=True).items()}
+
+
 def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
-    """Each triangle's first ``ROWS`` rows from the walkers (started at its
-    first row, then stepped), against the raster: the same ``[lo, hi)``
-    wherever either covers a pixel; and the row's flags
-    (:func:`row_flags`): visible where the row is on the screen (``y >=
-    0``) and its interval, clipped to a screen ``SCREEN`` wide, holds a
-    pixel, and short edge 1 where its centre is above the middle vertex's
-    ``y``. One simulation for all triangles."""
+    """Each triangle's first ``ROWS`` rows from the walkers (the setup's, at
+    its first row, then stepped by the row unit's logic), against the
+    raster: the same ``[lo, hi)`` wherever either covers a pixel; and the
+    row's flags (:func:`row_flags`): visible where the row is on the screen
+    (``y >= 0``) and its interval, clipped to a screen ``SCREEN`` wide,
+    holds a pixel, and short edge 1 where its centre is above the middle
+    vertex's ``y``. One simulation for all triangles."""
     s = cfg.formats.subpixel_bits
     coord = fixed_shape(cfg.formats.coord)
-    xs = [Signal(coord, name=f"x{k}") for k in range(3)]
-    ys = [Signal(coord, name=f"y{k}") for k in range(3)]
+    walkers = [Signal(walker_layout(cfg), name=f"w{e}") for e in range(3)]
     y_first = Signal(range(-(1 << 13), 1 << 13))
     mid_y = Signal(coord)
 
     def build(m):
-        walkers = []
-        for e in range(3):
-            start = walker_start(m, cfg, (xs[e], ys[e]), (xs[(e + 1) % 3], ys[(e + 1) % 3]),
-                                 y_first)
-            w = Signal(walker_layout(cfg), name=f"w{e}")
-            m.d.comb += [w[k].eq(v) for k, v in start.items()]
-            walkers.append(w)
         state = [(w.bound, w.rem) for w in walkers]
         out = []
         for r in range(ROWS):
@@ -80,13 +89,16 @@ def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
             state = [walker_next(m, w, *now) for w, now in zip(walkers, state, strict=True)]
         return out
 
-    inputs = {**{f"x{k}": xs[k] for k in range(3)}, **{f"y{k}": ys[k] for k in range(3)},
-              "y_first": y_first, "mid_y": mid_y}
+    inputs = {**{f"w{e}": walkers[e] for e in range(3)}, "y_first": y_first, "mid_y": mid_y}
     tris = [oriented(t) for t in triangles]
-    cases = [{**{f"x{k}": int(v[k, 0]) for k in range(3)},
-              **{f"y{k}": int(v[k, 1]) for k in range(3)},
-              "y_first": int(first_row(v[:, 1].min(), s)),
-              "mid_y": int(np.sort(v[:, 1])[1])} for v in tris]
+    starts = walker_starts(cfg, tris)
+    layout = walker_layout(cfg)
+    cases = []
+    for i, v in enumerate(tris):
+        case = {f"w{e}": layout.const({k: int(starts[(str(e), k)][i]) for k in layout.members})
+                .as_value().value for e in range(3)}
+        case |= {"y_first": int(first_row(v[:, 1].min(), s)), "mid_y": int(np.sort(v[:, 1])[1])}
+        cases.append(case)
     results = evaluate(build, inputs, cases)
     one, half = 1 << s, (1 << s) >> 1
     for v, case, got in zip(tris, cases, results, strict=True):
@@ -183,33 +195,32 @@ def test_walker_next_is_the_division_of_the_next_numerator():
 @settings(max_examples=rtl_examples(4), deadline=None)
 @given(st.lists(anywhere, min_size=40, max_size=40))
 def test_the_setup_walks_the_rasters_directed_edges(triangles):
-    """The setup's sorted vertices, winding flag and :func:`raster_reversed`
-    give each edge the direction the raster walks it: the three directed
-    edges of the setup are those of the raster's oriented triangle, for
-    either winding and any vertex order."""
-    rec = Signal(triangle_layout(CFG))
-
-    def build(m):
-        x, y, n = sort_vertices(m, CFG, rec)
-        flip = triangle_fields(m, CFG, x, y, n, 1 << 13)["flip"]
-        out = []
-        for e, (t, b) in enumerate(EDGE_ENDS.tolist()):
-            rev = raster_reversed(e, flip)
-            out += [Mux(rev, x[b], x[t]), Mux(rev, y[b], y[t]),
-                    Mux(rev, x[t], x[b]), Mux(rev, y[t], y[b])]
-        return out
-
-    cases, expected = [], []
-    for t in triangles:
-        v = np.asarray(t, dtype=np.int64)
-        word = triangle_layout(CFG).const(
-            {"v": [{"x": int(p[0]), "y": int(p[1])} for p in v]}).as_value().value
-        cases.append({"rec": word})
-        o = oriented(v)
+    """The setup's sorted vertices, winding flag and edge reversal (its
+    graph, :class:`SetupGraph`) give each edge the direction the raster
+    walks it: the three directed edges of the setup are those of the
+    raster's oriented triangle, for either winding and any vertex order."""
+    coord = CFG.formats.coord
+    g = Graph()
+    xs = [g.input(f"x{k}", coord.min_int, coord.max_int) for k in range(3)]
+    ys = [g.input(f"y{k}", coord.min_int, coord.max_int) for k in range(3)]
+    sg = SetupGraph(g, CFG, SCREEN, 1 << 13)
+    zero = [g.const(0)] * 3
+    x, y, _ = sg.sorted_vertices(xs, ys, [zero] * 3)
+    _, cross = sg.triangle(x, y, [zero] * 3)
+    flip = cross.lt(0)
+    for e, (t, b) in enumerate(EDGE_ENDS.tolist()):
+        rev = flip.eq(0) if e == 0 else flip
+        for k, v in enumerate((mux(rev, x[b], x[t]), mux(rev, y[b], y[t]),
+                               mux(rev, x[t], x[b]), mux(rev, y[t], y[b]))):
+            g.output(f"{e}.{k}", v)
+    v = np.asarray(triangles, dtype=np.int64)
+    got = evaluate_graph(g, {**{f"x{k}": v[:, k, 0] for k in range(3)},
+                             **{f"y{k}": v[:, k, 1] for k in range(3)}})
+    for i, t in enumerate(v):
+        o = oriented(t)
         area = (o[1, 0] - o[0, 0]) * (o[2, 1] - o[0, 1]) - (o[1, 1] - o[0, 1]) * (o[2, 0] - o[0, 0])
-        edges = {(tuple(o[k]), tuple(o[(k + 1) % 3])) for k in range(3)}
-        expected.append(edges if area != 0 else None)
-    for got, want in zip(evaluate(build, {"rec": rec}, cases), expected, strict=True):
-        if want is not None:  # a degenerate triangle has no inside to orient by
-            assert {((got[4 * e], got[4 * e + 1]), (got[4 * e + 2], got[4 * e + 3]))
-                    for e in range(3)} == want
+        if area == 0:  # a degenerate triangle has no inside to orient by
+            continue
+        want = {(tuple(o[k]), tuple(o[(k + 1) % 3])) for k in range(3)}
+        assert {((got[f"{e}.0"][i], got[f"{e}.1"][i]), (got[f"{e}.2"][i], got[f"{e}.3"][i]))
+                for e in range(3)} == want

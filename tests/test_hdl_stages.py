@@ -405,30 +405,3 @@ def test_the_replay_rounds_as_the_cut_does(interval):
     assert [(replayed, real) for _, _, replayed, real in depths] == [(0, 0), (1, 1)]
 
 
-def test_the_setups_budget_search_replays_its_cuts(monkeypatch):
-    """The default setup (one edge datapath, stages that share multipliers
-    in fours at its edge spacing of 4, products spread): the replayed depth is the cut's at the
-    budget ``pipelined`` found, with the spread it took and without, and a
-    tenth below it, where the cut needs more stages than the setup has."""
-    import arcshade.hdl.pipeline as pipeline
-    from amaranth.hdl import Fragment
-    from arcshade.model.config import PipelineConfig
-
-    calls = []
-
-    def keep(build, stages, key=None, interval=1, valid=None):
-        made = real(build, stages, None, interval, valid)
-        calls.append((build, stages, interval, valid, made[2]))
-        return made
-
-    real = pipeline.pipelined
-    monkeypatch.setattr(pipeline, "pipelined", keep)
-    Fragment.get(pipeline.TriangleSetup(PipelineConfig(), 64, 32), None)
-    ((build, stages, interval, valid, cut),) = calls
-    assert interval == 4 and cut.tiles_per_stage < math.inf  # spread
-    (_, _, replayed, real), (_, _, replayed_at, real_at) = probe_and_cut_depths(
-        build, [cut.budget / 1.1, cut.budget], interval, valid)
-    assert replayed == real > stages >= replayed_at == real_at
-    with _Probe(shared=True) as probe:
-        probe.signals(build(probe.m))
-    assert probe.depth_at(cut.budget, cut.tiles_per_stage) == cut.depth <= stages

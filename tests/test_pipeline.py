@@ -4,16 +4,18 @@ on random and hard-case streams, for several configurations."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from amaranth.back import rtlil
-from arcshade.hdl.pipeline import TriangleSetup
 from arcshade.hdl.row_unit import RowUnit
 from arcshade.model.config import PipelineConfig
-from arcshade.model.cycles import cycle_model, output_latency
+from arcshade.model.cycles import cycle_model, pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.cosim import compare, run_pysim
 
 from .conftest import random_cone_normals
@@ -27,7 +29,7 @@ def check(cfg, scene, tmp_path, ready=1.0):
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, sb)
     gold = golden(frame, cfg)
-    cyc = cycle_model(frame, cfg.timing, output_latency(cfg))
+    cyc = pipeline_cycles(frame, cfg)
     res = run_pysim(frame, verts, scene.normals, cfg, gold, cyc, ready=ready, seed=3)
     if not res.bit_exact or (ready >= 1 and not res.cycle_exact):
         vcd = tmp_path / "pipeline.vcd"
@@ -49,16 +51,19 @@ def test_pipeline_bit_and_cycle_exact(name, tmp_path):
 
 
 @pytest.mark.parametrize("timing", [
-    {"row_latency": 2, "setup_cycles": 2},  # no stages: the queues' entries in registers
-    {"row_latency": 3, "setup_cycles": 3},  # no stages, the queues' entries in block RAM
-    {"row_latency": 4, "setup_cycles": 6, "setup_interval": 3}])  # one edge datapath
+    {"row_latency": 2},  # no stages: the row queue's entries in registers
+    {"row_latency": 3},  # no stages, the row queue's entries in block RAM
+    {"row_latency": 4, "setup_cycles": 3}])  # the setup's outputs held 3 cycles more
 def test_the_least_latencies_are_bit_and_cycle_exact(timing, tmp_path):
-    """At the least latencies the configuration allows, the setup's and the
-    row unit's logic has no stages, or one, and their queues keep the
-    entries in registers where the payload comes a cycle before it is due,
-    in block RAM where it comes two (``TimedQueue``)."""
-    cfg = CONFIGS["narrow"][0].replace(timing=timing)
-    check(cfg, stream(64, 28, False, seed=2, count=4), tmp_path)
+    """At the least latencies the configuration allows, the row unit's
+    logic has no stages, or one, and its queue keeps the entries in
+    registers where the payload comes a cycle before it is due, in block
+    RAM where it comes two (``TimedQueue``); a setup latency beyond its
+    schedule's holds the records that much longer."""
+    cfg = CONFIGS["narrow"][0]
+    if "setup_cycles" in timing:  # so many cycles beyond the schedule's
+        timing = timing | {"setup_cycles": setup_latency(cfg, 64, 28) + timing["setup_cycles"]}
+    check(cfg.replace(timing=timing), stream(64, 28, False, seed=2, count=4), tmp_path)
 
 
 #: the span unit with its control registered, its loop in seven stages and
@@ -98,13 +103,12 @@ def test_a_corrupted_expectation_is_caught():
     assert compare(want, got[:1])["count"] == 1
 
 
-@pytest.mark.parametrize("interval", [8, 2], ids=["one-edge-datapath", "three-copies"])
+@pytest.mark.parametrize("interval", [12, 6])
 def test_setup_flags_the_triangles_the_model_flags(interval):
     """The subdivision criterion (cos psi below the threshold) of the setup
     stage equals the golden model's, triangle by triangle, including a
-    triangle exactly at the threshold: with one edge datapath that flags
-    the edges in turn (the default interval, 8) and with three copies
-    (interval 2)."""
+    triangle exactly at the threshold, at the default interval and at half
+    of it (twice the units)."""
     from arcshade.hdl.pipeline import TriangleSetup
     from arcshade.hdl.records import pack
     from arcshade.hdl.triangle_setup import triangle_layout
@@ -169,18 +173,17 @@ def test_pipeline_with_shading_bit_and_cycle_exact(kind, tmp_path):
     and the shading unit's latency is in the cycle model."""
     cfg = PipelineConfig().replace(effects=_effects(kind), method={"lookahead": 2})
     frame, res = check(cfg, stream(64, 28, False, seed=5, count=4), tmp_path)
-    assert res.cycles_model == cycle_model(frame, cfg.timing).total + cfg.effects.shade_latency
+    timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 64, 28))
+    assert res.cycles_model == cycle_model(frame, timing).total + cfg.effects.shade_latency
 
 
-@pytest.mark.parametrize("block, timing", [("rows", {"row_latency": 6}),
-                                           ("setup", {"setup_cycles": 8})])
-def test_short_latencies_share_multipliers_without_loops(block, timing):
+def test_short_latencies_share_multipliers_without_loops():
     """Few stages crowd products that read each other's results into
     neighbouring stages; those sharing a multiplier must not feed each
     other, or the design has a combinational loop (which ``rtlil``
     refuses)."""
-    cfg = PipelineConfig().replace(timing=timing)
-    rtlil.convert(RowUnit(cfg, 64, 4) if block == "rows" else TriangleSetup(cfg, 64, 4))
+    cfg = PipelineConfig().replace(timing={"row_latency": 6})
+    rtlil.convert(RowUnit(cfg, 64, 4))
 
 
 def test_a_reset_mid_stream_leaves_nothing_behind():
@@ -203,7 +206,7 @@ def test_a_reset_mid_stream_leaves_nothing_behind():
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, scene.width, scene.height, sb)
     want = expected_pixels(frame, golden(frame, cfg))
-    pixel_cycle = cycle_model(frame, cfg.timing, output_latency(cfg)).pixel_cycle
+    pixel_cycle = pipeline_cycles(frame, cfg).pixel_cycle
     dut = Pipeline(cfg, scene.width, scene.height)
     words = [pack(dut.i.payload.shape(), r) for r in triangle_records(verts, scene.normals, cfg)]
     restart = Signal()

@@ -10,7 +10,7 @@ import shutil
 
 import numpy as np
 import pytest
-from arcshade.model.cycles import cycle_model, output_latency
+from arcshade.model.cycles import pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scenes import ScreenTriangles
@@ -46,7 +46,7 @@ def prepared(name, seed=1, count=6, cases=None, shaded=False):
     verts = scene.quantised_verts(sb)
     frame = Frame.build(verts, scene.normals, WIDTH, HEIGHT, sb)
     gold = golden(frame, cfg)
-    return cfg, scene, verts, frame, gold, cycle_model(frame, cfg.timing, output_latency(cfg))
+    return cfg, scene, verts, frame, gold, pipeline_cycles(frame, cfg)
 
 
 # Icarus evaluates this design at about one cycle per second in the default

@@ -241,19 +241,20 @@ def test_an_interrupted_sweep_stops_its_workers(monkeypatch):
 
 def test_the_setup_grid_prices_the_setups_pace_on_the_dense_scene(tmp_path, monkeypatch):
     """``--grid setup`` on ``dense`` (one to four pixels a triangle): with a
-    base that lets triangles overlap in setup (24 in flight, a row a cycle),
-    a slower interval or fewer triangles in flight cost cycles, and the
-    frame goes from bound by the pixels to bound by the setup."""
+    base that lets triangles overlap in setup (a triangle every 2 cycles,
+    128 in flight for a latency of about 190, a row a cycle), a slower
+    interval or fewer triangles in flight cost cycles, and the frame goes
+    from bound by the pixels to bound by the setup."""
     monkeypatch.setenv("ARCSHADE_CACHE", str(tmp_path / "cache"))
     base = tmp_path / "fast.toml"
-    base.write_text("[timing]\nsetup_interval = 2\nsetup_queue = 24\nrow_interval = 1\n")
+    base.write_text("[timing]\nsetup_interval = 2\nsetup_queue = 128\nrow_interval = 1\n")
     out = tmp_path / "sweep"
     assert main(["sweep", "--scenes", "dense", "--grid", "setup", "--config", str(base),
                  "--out", str(out), "-q"]) == 0
     rows = {r["point"]: r for r in json.loads((out / "sweep.json").read_text())["rows"]}
     assert rows["base"]["bound_by"] == "pixels" and rows["base"]["cycles_per_pixel"] < 2
     by_interval = [rows[p]["cycles"] for p in ("base", "setup_interval=4", "setup_interval=8")]
-    by_queue = [rows[p]["cycles"] for p in ("base", "setup_queue=16", "setup_queue=8")]
+    by_queue = [rows[p]["cycles"] for p in ("base", "setup_queue=48", "setup_queue=16")]
     assert by_interval == sorted(by_interval) and by_queue == sorted(by_queue)
-    assert rows["setup_interval=8"]["bound_by"] == rows["setup_queue=8"]["bound_by"] == "setup"
+    assert rows["setup_interval=8"]["bound_by"] == rows["setup_queue=16"]["bound_by"] == "setup"
     assert "setup_queue" in (out / "report.md").read_text()

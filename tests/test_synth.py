@@ -243,45 +243,17 @@ def test_multiplier_tiles_is_yosys_own_count(tmp_path):
     assert sorted(set(want.values())) == [0, 1, 2, 3, 4]
 
 
-def setup_multipliers(cfg, monkeypatch) -> int:
-    """The 18 x 18 multipliers of the setup's stages (64 x 32), as
-    :class:`~arcshade.hdl.stages.Stages` counts them: shared between stages
-    where the setup's interval lets them share, one per product where not.
-    An elaboration, where yosys's count is an elaboration and a yosys run."""
-    import arcshade.hdl.pipeline as pipeline
-    from amaranth.hdl import Fragment
+def test_the_setups_multipliers_are_its_schedules_units():
+    """yosys maps the setup to the MULT18X18D its schedule binds (each
+    multiplier class's units times their tiles), and half the interval
+    needs more of them."""
+    from arcshade.model.setup_graph import setup_schedule
 
-    cuts = []
-
-    def keep(*args, **kwargs):
-        made = real(*args, **kwargs)
-        cuts.append(made[2])
-        return made
-
-    real = pipeline.pipelined
-    monkeypatch.setattr(pipeline, "pipelined", keep)
-    Fragment.get(pipeline.TriangleSetup(cfg, 64, 32), None)
-    monkeypatch.setattr(pipeline, "pipelined", real)
-    (cut,) = cuts
-    return cut.multipliers[0] if cut.interval > 1 else cut.tiles
-
-
-def test_the_setup_shares_one_edge_datapath_when_the_interval_allows(monkeypatch):
-    """At ``setup_interval`` 3 one edge datapath forms the three edges in
-    turn; at 1 three copies form them at once (and, a triangle every cycle,
-    no stages share multipliers). The edges are most of the setup's
-    multiplies (narrow, 64 x 32: 57 against 139), so the shared setup needs
-    fewer than half as many MULT18X18D. At 2 the three copies' stages share
-    in pairs (77). The counts are the stages' own (``multiplier_tiles``,
-    yosys's count product by product: ``test_multiplier_tiles_is_yosys_own_count``);
-    yosys counts the shared setup too, and agrees."""
     narrow = CONFIGS["narrow"][0]
-    assert narrow.timing.setup_interval == 3
-    shared, *copies = (setup_multipliers(narrow.replace(timing={"setup_interval": si}),
-                                         monkeypatch) for si in (3, 1, 2))
-    assert 0 < 2 * shared < copies[0]
-    assert shared < copies[1] < copies[0]
-    assert synth.multiplier_demand(narrow, 64, 32, "setup") == shared
+    tiles = setup_schedule(narrow, 64, 32).multiplier_tiles
+    assert synth.multiplier_demand(narrow, 64, 32, "setup") == tiles
+    faster = narrow.replace(timing={"setup_interval": 1})
+    assert setup_schedule(faster, 64, 32).multiplier_tiles > tiles
 
 
 def test_stages_a_row_interval_apart_share_their_multipliers():

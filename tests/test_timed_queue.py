@@ -1,15 +1,13 @@
 """``TimedQueue`` and the setup stage's hand-off, cycle by cycle, against a
-reference queue in Python under random ``valid`` and ``ready``.
+reference in Python under random ``valid`` and ``ready``.
 
-The setup stage holds an accepted triangle in an input register and writes
-its setup record into the queue behind it, one cycle later (three copies of
-the edge datapath) or three (one edge datapath, an edge per cycle); it must
-accept, and offer, in exactly the cycles of a queue written on acceptance
-with latency ``setup_cycles`` (the schedule the cycle model replays)."""
+The setup stage (a modulo-scheduled unit) accepts a triangle on the cycles
+of its interval's grid where its queue has a place, a place freed the
+cycle after its record leaves, and offers the record ``setup_cycles``
+after acceptance: the schedule the cycle model replays."""
 
 from __future__ import annotations
 
-import dataclasses
 import random
 import re
 
@@ -18,7 +16,8 @@ from amaranth.back import verilog
 from amaranth.hdl import Fragment, unsigned
 from arcshade.hdl.pipeline import TriangleSetup
 from arcshade.hdl.timed_queue import MEMORY_BITS, RAM_LEAD, TimedQueue
-from arcshade.model.config import ConfigError, PipelineConfig
+from arcshade.model.config import ConfigError
+from arcshade.model.setup_graph import setup_latency
 
 from .hard_cases import CONFIGS
 from .rtl_util import run_clocked
@@ -127,57 +126,51 @@ def test_a_payload_may_not_come_after_its_entry_is_due():
         TimedQueue(unsigned(8), 2, 3, True, late=3)
 
 
-@pytest.mark.parametrize("interval", [1, 2, 3, 4])
-def test_the_setup_stage_hands_off_as_a_queue_written_on_acceptance(interval):
-    """Random ``valid`` and ``ready``, a setup queue of 2: ``i.ready``,
-    ``o.valid`` and the triangle index offered are those of a queue written
-    in the cycle of acceptance, ``setup_cycles`` long. Intervals 1 and 2
-    form the record the cycle after acceptance, 3 and 4 over three cycles.
-    A triangle may arrive while the one before it is still in the input
-    register (interval 1, or 3 in the cycle its record is written), which
-    then counts against the queue."""
-    cfg = CONFIGS["narrow"][0].replace(timing={"setup_queue": 2, "setup_interval": interval,
-                                               "setup_cycles": 5})
-    t = cfg.timing
+@pytest.mark.parametrize("interval", [3, 12])
+def test_the_setup_stage_hands_off_as_the_cycle_model_says(interval):
+    """Random ``valid`` and ``ready``, a setup queue of 2: ``i.ready`` is
+    high on the grid's cycles with a place free, ``o.valid`` and the
+    triangle offered are those of a queue written on acceptance,
+    ``setup_cycles`` long, whose places free a cycle after a read."""
+    cfg = CONFIGS["narrow"][0].replace(timing={"setup_queue": 2, "setup_interval": interval})
+    latency = setup_latency(cfg, 64, 64)
     dut = TriangleSetup(cfg, width=64, height=64)
-    assert dut.shares_edges == (interval >= 3)
-    ref = ReferenceQueue(t.setup_queue, t.setup_cycles, free_on_read=True)
-    steps = pattern(7, 160, 0.7, 0.4)
+    steps = pattern(7, 60 * interval + 4 * latency, 0.7, 0.4)
     mismatches, taken, full = [], [], []
 
     async def tb(ctx):
-        cool, tri = 0, 0
+        tri, queue, free, freed = 0, [], 2, 0
         for now, (valid, ready) in enumerate(steps):
             ctx.set(dut.i.valid, valid)
             ctx.set(dut.i.payload.tri, tri)
             ctx.set(dut.o.ready, ready)
-            want_valid, read, _, room, head = ref.outputs(now, ready)
-            want_ready = cool == 0 and room
+            free += freed  # a place read in the cycle before
+            want_ready = now % interval == 0 and free > 0
+            want_valid = bool(queue) and now >= queue[0][1]
             got = (ctx.get(dut.i.ready), ctx.get(dut.o.valid))
             if got != (want_ready, want_valid) or \
-                    (want_valid and ctx.get(dut.o.payload.tri) != head):
+                    (want_valid and ctx.get(dut.o.payload.tri) != queue[0][0]):
                 mismatches.append((now, got, (want_ready, want_valid)))
-            take = valid and want_ready
-            if valid and cool == 0 and not room:
+            freed = int(want_valid and ready)
+            if freed:
+                queue.pop(0)
+            if valid and now % interval == 0 and free == 0:
                 full.append(now)
-            ref.step(now, read, take, tri)
-            cool = t.setup_interval - 1 if take else max(cool - 1, 0)
-            if take:
+            if valid and want_ready:
+                queue.append((tri, now + latency))
                 taken.append(now)
+                free -= 1
                 tri += 1
             await ctx.tick()
 
     run_clocked(dut, tb)
     assert mismatches == []
     # the pattern exercises both limits: the interval and a full queue
-    assert len(taken) >= 10 and len(full) >= 5
+    assert len(taken) >= 10 and len(full) >= 3
 
 
-def test_the_setup_stage_needs_its_input_register():
-    # the configuration refuses it (tests/test_cli.py); the stage says why
-    # to a caller that builds its timing by hand
-    cfg = PipelineConfig()
-    # this instance only, past the configuration's own check
-    object.__setattr__(cfg, "timing", dataclasses.replace(cfg.timing, setup_cycles=1))
-    with pytest.raises(ConfigError, match="setup_cycles = 1: the RTL pipeline needs at least 2"):
+def test_a_setup_latency_below_the_schedules_is_refused():
+    cfg = CONFIGS["narrow"][0].replace(timing={"setup_cycles": 5})
+    with pytest.raises(ConfigError, match="setup_cycles = 5: the setup's schedule needs"):
         Fragment.get(TriangleSetup(cfg, width=64, height=64), None)
+
