@@ -447,6 +447,11 @@ class Graph:
                 return self.const(0)
         if op == "mux" and args[0].op == "const":
             return args[1] if args[0].lo else args[2]
+        if op in ("min", "max"):  # an extreme the ranges decide
+            a, b = args
+            if a.lo >= b.hi or a.hi <= b.lo:
+                low, high = (b, a) if a.lo >= b.hi else (a, b)
+                return high if op == "max" else low
         key = (op, tuple(a.index for a in args), tuple(params))
         if key not in self._formed:
             lo, hi = _bounds(op, args, params)

@@ -19,8 +19,6 @@ LINT_WAIVERS = {
              "shifts are formed wide, then cut to the destination's width)",
     "UNUSEDSIGNAL": "unused high bits of wide intermediates and of stream payload fields "
                     "that a stage passes on without reading",
-    "CASEINCOMPLETE": "queue index decoders list only the entries that exist; the other "
-                      "index values cannot occur",
     "DECLFILENAME": "the file holds the top module and its submodules under their own names",
 }
 
