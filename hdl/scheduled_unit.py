@@ -26,6 +26,7 @@ from arcshade.model.schedule import (
 
 from .fixed import resize, shift_round
 from .scaled import bit_length
+from .timed_queue import MEMORY_BITS
 
 __all__ = ["ScheduledUnit", "node_shape"]
 
@@ -60,6 +61,36 @@ class _OneEntry(wiring.Component):
         with m.Elif(self.r_en):
             m.d.sync += self.r_rdy.eq(0)
         m.d.comb += self.r_data.eq(data_)
+        return m
+
+
+class _Queue(wiring.Component):
+    """:class:`~amaranth.lib.fifo.SyncFIFO`'s ports on memories of at most
+    :data:`~arcshade.hdl.timed_queue.MEMORY_BITS` bits a word side by side
+    (as the flow maps them to block RAM, and as the simulator compiles
+    them), or on one register for one entry."""
+
+    def __init__(self, width: int, depth: int):
+        self.width, self.depth = width, depth
+        super().__init__({"w_en": In(1), "w_data": In(width), "r_en": In(1),
+                          "r_rdy": Out(1), "r_data": Out(width)})
+
+    def elaborate(self, platform):
+        m = Module()
+        if self.depth == 1:
+            m.submodules.entry = part = _OneEntry(self.width)
+            parts = [(part, 0, self.width)]
+        else:
+            parts = []
+            for k, lo in enumerate(range(0, self.width, MEMORY_BITS)):
+                w = min(MEMORY_BITS, self.width - lo)
+                part = SyncFIFO(width=w, depth=self.depth)
+                m.submodules[f"part{k}"] = part
+                parts.append((part, lo, w))
+        for part, lo, w in parts:
+            m.d.comb += [part.w_en.eq(self.w_en), part.w_data.eq(self.w_data[lo : lo + w]),
+                         part.r_en.eq(self.r_en), self.r_data[lo : lo + w].eq(part.r_data)]
+        m.d.comb += self.r_rdy.eq(parts[0][0].r_rdy)
         return m
 
 
@@ -131,11 +162,7 @@ class ScheduledUnit(wiring.Component):
             m.d.sync += busy.eq(0)
         # the outputs' queue, and the runs it has room for: those in flight
         # and those queued never exceed its depth
-        if self.queue > 1:
-            m.submodules.queue = queue = SyncFIFO(width=self.out_layout.size, depth=self.queue)
-        else:  # one entry: a register and its valid bit
-            queue = _OneEntry(self.out_layout.size)
-            m.submodules.queue = queue
+        m.submodules.queue = queue = _Queue(self.out_layout.size, self.queue)
         credits = Signal(range(self.queue + 1), init=self.queue)
         # (the credit an output's leaving returns counts from the next cycle:
         # no path from o.ready to the input's handshake)

@@ -4,6 +4,7 @@ float method, the RTL and the run."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 from arcshade.model.algorithm import FloatArith
 from arcshade.model.config import ConfigError, PipelineConfig
-from arcshade.model.cycles import pipeline_cycles
+from arcshade.model.cycles import cycle_model, output_latency, pipeline_cycles
 from arcshade.model.effects import INTENSITY_OUTPUT, shade_words, vertex_intensities
 from arcshade.model.fixed import Rounding
 from arcshade.model.geometry import Frame
@@ -24,11 +25,14 @@ from arcshade.model.normalise import (
 )
 from arcshade.model.pipeline import interpolate
 from arcshade.model.reference import angle_deg, classic_phong
+from arcshade.model.scene_file import default_scene
 from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.cli import main
 from hypothesis import given
 from hypothesis import strategies as st
 
+from .conftest import frame_of
 from .hard_cases import stream
 from .test_pipeline import _effects, check
 
@@ -176,8 +180,15 @@ def test_runs_of_the_baselines_report_their_errors(tmp_path):
     assert phong["error"]["vs_phong"]["max_deg"] == pytest.approx(
         phong["error"]["quantisation"]["max_deg"], abs=1e-9)
     assert gouraud["error"]["intensity_lsb"]["max"] > arc["error"]["intensity_lsb"]["max"]
+    # the normalisation unit's stages are in every pixel's cycle (the two
+    # methods' setups have schedules of their own, so their totals differ
+    # by more than those stages)
     plan = rsqrt_plan(15, 23)
-    assert phong["cycles"]["total"] - arc["cycles"]["total"] == plan.stages
+    cfg = PipelineConfig.load(_config(tmp_path, "phong"))
+    frame = frame_of(default_scene(96))
+    timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 96, 96))
+    without = cycle_model(frame, timing, output_latency(cfg) - plan.stages)
+    assert pipeline_cycles(frame, cfg).total - without.total == plan.stages
 
 
 def test_gouraud_refuses_an_unlit_scene(tmp_path, capsys):
