@@ -304,8 +304,8 @@ class ScheduledUnit(wiring.Component):
             return a << p[0]
         if op == "bit":
             return a[min(p[0], len(a) - 1)] if a.shape().signed or p[0] < len(a) else Const(0)
-        if op == "low":
-            return a.as_unsigned()[: p[0]]
+        if op == "low":  # the model's a & mask: a negative word's sign fills the bits
+            return resize(a, p[0]).as_unsigned()
         if op == "bound":  # the node's word: wider values wrap, as in the model
             return a
         raise ValueError(f"no logic for {op}")

@@ -354,6 +354,8 @@ class Schedule:
                 if s.cycle != s.start + latency:
                     raise ScheduleError(f"{n!r}: result cycle does not match its unit")
                 kind = unit_kind(n)
+                if s.busy != (s.start,):  # the unit takes its operands in its start cycle
+                    raise ScheduleError(f"{n!r}: its unit's reservation is not its start")
                 if s.unit is None or s.unit[0] != kind or s.unit[1] >= self.counts[kind]:
                     raise ScheduleError(f"{n!r}: bound to {s.unit}, not one of the units")
                 for c in s.busy:

@@ -69,6 +69,7 @@ def every_kind() -> Graph:
     g.output("root", isqrt_of((v + (1 << 26)) * 3))
     g.output("quotient", div(g.const(1 << 40), mux(y.mant.eq(0), 1, y.mant)))
     g.output("length", bitlen(x.mant))
+    g.output("low_signed", (v >> 20).low(10))  # a negative word's low bits, sign-filled
     # words too wide for one cycle's carry chain: split adders and roundings
     big = g.input("big", -(2**58), 2**58)
     g.output("wide_sum", big + (big - v))
@@ -163,6 +164,9 @@ def test_check_refuses_a_broken_schedule(graph):
         shift = s[divide.index].start - o.start
         corrupted(sched, other.index, start=o.start + shift, cycle=o.cycle + shift,
                   busy=tuple(c + shift for c in o.busy)).check()
+    with pytest.raises(ScheduleError, match="reservation is not its start"):
+        corrupted(sched, divide.index, start=s[divide.index].start + 1,
+                  cycle=s[divide.index].cycle + 1).check()
     with pytest.raises(ScheduleError, match="not one of the units"):
         corrupted(sched, divide.index, unit=("div", 5)).check()
     assert isinstance(s[divide.index], Slot)
