@@ -200,7 +200,9 @@ def test_a_reset_mid_stream_leaves_nothing_behind():
     from arcshade.hdl.records import pack, unpack
     from arcshade.sim.stimulus import expected_pixels, triangle_records
 
-    cfg = PipelineConfig()
+    # a setup queue of 4: triangles are still waiting to enter when a
+    # quarter of the pixels are out (with the default 24 all of them are in)
+    cfg = PipelineConfig().replace(timing={"setup_queue": 4})
     scene = stream(64, 28, False, seed=11, count=4)
     sb = cfg.formats.subpixel_bits
     verts = scene.quantised_verts(sb)
