@@ -61,7 +61,7 @@ import numpy as np
 from .fixed import INT64_BITS, Rounding, WidthError, bit_length, isqrt, shift_round
 
 __all__ = ["Graph", "Node", "GraphError", "evaluate", "div", "rem", "divmod_floor", "isqrt_of",
-           "mux", "minimum",
+           "mux", "minimum", "clip",
            "maximum", "bitlen", "KINDS"]
 
 #: the hardware each operation needs (see the module's table)
@@ -528,7 +528,8 @@ def evaluate(graph: Graph, inputs: dict, check: bool = False) -> dict:
 
 
 # -- scaled words -----------------------------------------------------------
-def _clip(v: Node, lo: int, hi: int) -> Node:
+def clip(v: Node, lo: int, hi: int) -> Node:
+    """``v`` clamped to ``lo .. hi``."""
     return minimum(maximum(v, lo), hi)
 
 
@@ -590,8 +591,8 @@ class ScaledNode:
         """Rounded to ``frac`` fraction bits; the value fits ``width`` bits
         (the caller's bound)."""
         s = self.exp + frac
-        up = self.mant.shl_var(_clip(s, 0, 62), width)
-        down = self.mant.shr(_clip(-s, 0, 62), rounding)
+        up = self.mant.shl_var(clip(s, 0, 62), width)
+        down = self.mant.shr(clip(-s, 0, 62), rounding)
         return mux(s.lt(0), down, up)
 
     def one_minus_quarter(self) -> ScaledNode:
@@ -618,4 +619,4 @@ class ScaledNode:
     def scale_fixed(self, v: Node, rounding: Rounding = Rounding.HALF_UP) -> Node:
         """``v * self`` for signed ``v``, in ``v``'s format (exponents above
         zero count as zero, as in the model)."""
-        return (v * self.mant).shr(_clip(-self.exp, 0, 62), rounding)
+        return (v * self.mant).shr(clip(-self.exp, 0, 62), rounding)

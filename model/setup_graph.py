@@ -25,7 +25,7 @@ from .config import (
     SetupFormula,
 )
 from .geometry import EDGE_ENDS
-from .opgraph import Graph, Node, ScaledNode, divmod_floor, maximum, minimum, mux
+from .opgraph import Graph, Node, ScaledNode, clip, divmod_floor, maximum, minimum, mux
 from .opgraph import div as divide
 from .recurrence import FixedOps
 
@@ -189,11 +189,7 @@ class ArcGraph:
             return {"c2": coef}
         g = self.cfg.formats.diff_guard_bits
         shift = (-coef.exp - g)
-        return {"mant": coef.mant, "shift": _clip(shift, 0, 62)}
-
-
-def _clip(v: Node, lo: int, hi: int) -> Node:
-    return minimum(maximum(v, lo), hi)
+        return {"mant": coef.mant, "shift": clip(shift, 0, 62)}
 
 
 def edge_inputs(g: Graph, cfg: PipelineConfig, subpixel_bits: int, max_dy: int):
