@@ -28,33 +28,17 @@ from amaranth.hdl import Module, Mux, Value, signed, unsigned
 from amaranth.lib import data
 from arcshade.model.config import PipelineConfig
 from arcshade.model.raster import centre
+from arcshade.model.row_graph import walker_widths
 
 from .fixed import fixed_shape, node
 
-__all__ = ["walker_layout", "walker_next", "span_bounds", "covers_screen",
-           "row_flags", "FAR"]
-
-#: the raster's "no bound yet": every walked row of a live triangle crosses a
-#: left and a right edge, whose bounds on its span lie well inside this
-FAR = 1 << 28
-
-
-def _widths(cfg: PipelineConfig) -> tuple[int, int, int]:
-    """Bits of a bound (signed), a divisor or remainder (unsigned), and a
-    step's quotient (signed): coordinates below ``2**c`` in magnitude give
-    ``|dx|, |dy| < 2**(c+1)``, ``d < 2**(c+1+s)``, edge functions below
-    ``2**(2c+3)`` at the rows of the triangle and so numerators below
-    ``2**(2c+4)``, and steps of at most ``|dx| one`` (a horizontal edge's
-    divisor is 1)."""
-    s = cfg.formats.subpixel_bits
-    c = fixed_shape(cfg.formats.coord).width - 1
-    return 2 * c + 5, c + 1 + s, c + 3 + s
+__all__ = ["walker_layout", "walker_next", "covers_screen", "row_flags"]
 
 
 def walker_layout(cfg: PipelineConfig) -> data.StructLayout:
     """One edge's walker: the bound at the current row, its remainder, the
     step and its remainder, the divisor, and which side the edge bounds."""
-    bound, divisor, step = _widths(cfg)
+    bound, divisor, step = walker_widths(cfg)
     return data.StructLayout({
         "bound": signed(bound), "rem": unsigned(divisor),
         "step": signed(step), "rem_step": unsigned(divisor),
@@ -71,23 +55,6 @@ def walker_next(m: Module, walker, bound, rem) -> tuple[Value, Value]:
     carry = node(m, total >= walker.divisor)
     new_rem = node(m, Mux(carry, total - walker.divisor, total)[: len(walker.divisor)])
     return node(m, bound + walker.step + carry, signed(len(bound))), new_rem
-
-
-def span_bounds(m: Module, walkers, bounds) -> tuple[Value, Value]:
-    """A row's covered interval ``[lo, hi)``, unclipped, from the three
-    walkers (views or dicts of :func:`walker_layout`) and their bounds at
-    the row (``hi <= lo``: empty)."""
-    bounds = [Value.cast(b) for b in bounds]
-    left = [Value.cast(w["left"]) for w in walkers]
-    right = [Value.cast(w["right"]) for w in walkers]
-    lo = _extreme(m, [node(m, Mux(k, b, -FAR)) for k, b in zip(left, bounds, strict=True)],
-                  lambda a, b: a >= b)
-    hi = _extreme(m, [node(m, Mux(k, b, FAR)) for k, b in zip(right, bounds, strict=True)],
-                  lambda a, b: a <= b)
-    flat_out = Value.cast(0)
-    for k_lo, k_hi, bound in zip(left, right, bounds, strict=True):
-        flat_out = flat_out | (~k_lo & ~k_hi & (bound < 0))
-    return lo, node(m, Mux(flat_out, Mux(lo < hi, lo, hi), hi))
 
 
 def _extreme(m: Module, c, beats) -> Value:

@@ -5,11 +5,12 @@ from __future__ import annotations
 from amaranth.hdl import Module
 from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
+from arcshade.model.config import Interpolation, PipelineConfig
+from arcshade.model.row_graph import row_latency
 from arcshade.model.setup_graph import setup_latency, setup_schedule
 
 from .normalise_unit import NormaliseUnit
-from .records import pixel_layout, span_start_layout
+from .records import field_at, pixel_layout, span_start_layout
 from .row_unit import RowUnit
 from .scheduled_unit import ScheduledUnit
 from .shading_unit import ShadingUnit
@@ -64,17 +65,10 @@ class TriangleSetup(wiring.Component):
         m.d.comb += [unit.i.valid.eq(self.i.valid), self.i.ready.eq(unit.i.ready),
                      self.o.valid.eq(unit.o.valid), unit.o.ready.eq(self.o.ready)]
         for name in sched.graph.inputs:
-            m.d.comb += unit.i.payload[name].eq(_field(self.i.payload, name))
+            m.d.comb += unit.i.payload[name].eq(field_at(self.i.payload, name))
         for name in sched.graph.outputs:
-            m.d.comb += _field(self.o.payload, name).eq(unit.o.payload[name])
+            m.d.comb += field_at(self.o.payload, name).eq(unit.o.payload[name])
         return m
-
-
-def _field(view, path: str):
-    """The field of a record view at a dotted path (``edges.0.walk.bound``)."""
-    for part in path.split("."):
-        view = view[int(part)] if part.isdigit() else view[part]
-    return view
 
 
 class Pipeline(wiring.Component):
@@ -96,10 +90,7 @@ class Pipeline(wiring.Component):
     """
 
     def __init__(self, cfg: PipelineConfig, width: int, height: int):
-        t = cfg.timing
-        if t.row_latency < 2:
-            raise ConfigError(f"timing.row_latency = {t.row_latency}: the RTL pipeline needs "
-                              "at least 2 (the span start's queue)")
+        row_latency(cfg, width, height)  # a latency below the schedule's: ConfigError
         self.cfg = cfg
         self.width = width
         self.height = height

@@ -22,6 +22,7 @@ __all__ = [
     "state_format",
     "diff_format",
     "lanes_of",
+    "field_at",
     "span_lanes",
     "lane_pixel_layout",
     "output_lane_layout",
@@ -56,6 +57,14 @@ def diff_format(cfg: PipelineConfig) -> FixedFormat:
 
 def lanes_of(fmt: FixedFormat, count: int = LANES) -> data.ArrayLayout:
     return data.ArrayLayout(fixed_shape(fmt), count)
+
+
+def field_at(view, path: str):
+    """The field of a record view at a dotted path (``edges.0.walk.bound``),
+    as an operation graph names its inputs and outputs."""
+    for part in path.split("."):
+        view = view[int(part)] if part.isdigit() else view[part]
+    return view
 
 
 def span_lanes(cfg: PipelineConfig) -> int:

@@ -3,19 +3,18 @@ each row's span start."""
 
 from __future__ import annotations
 
-from amaranth.hdl import Cat, Module, Mux, Signal, Value, signed, unsigned
-from amaranth.lib import data, stream, wiring
+from amaranth.hdl import Cat, Module, Mux, Signal, signed, unsigned
+from amaranth.lib import stream, wiring
 from amaranth.lib.wiring import In, Out
-from arcshade.model.config import OFFSET_RECIP_BITS, Form, Interpolation, Mode, PipelineConfig
-from arcshade.model.raster import centre
+from arcshade.model.config import Form, PipelineConfig
+from arcshade.model.row_graph import row_latency, row_schedule
 
-from .arc import ArcLogic, tiled_product
-from .edge_walker import row_flags, span_bounds, walker_layout, walker_next
+from .arc import ArcLogic
+from .edge_walker import row_flags, walker_layout, walker_next
 from .fixed import node
-from .records import LANES, coef_layout, diff_format, span_start_layout, state_format
-from .stages import pipelined
-from .timed_queue import RAM_LEAD, TimedQueue
-from .triangle_setup import ROW_BITS, assign, scaled_of, setup_layout
+from .records import LANES, coef_layout, diff_format, field_at, span_start_layout, state_format
+from .scheduled_unit import ScheduledUnit
+from .triangle_setup import ROW_BITS, setup_layout
 
 __all__ = ["RowUnit"]
 
@@ -30,14 +29,20 @@ class RowUnit(wiring.Component):
     normals from their recurrences, and forms the span's first normal, first
     step, first ``2p`` values and phase states, as the golden model does.
 
-    Timing: a triangle is taken in a cycle when it is offered and the
-    previous triangle's last row was issued at least ``row_interval`` cycles
-    before (one cycle, for a triangle without rows); its row 0 is issued in
-    that cycle, later rows every ``row_interval`` cycles. A row with visible
-    pixels is issued only when the span-start queue (``row_fifo`` entries)
-    has room, and its span start is offered on ``o`` ``row_latency`` cycles
-    after it was issued; its arithmetic runs in a pipeline that takes all
-    but two of those cycles (:class:`RowLogic`).
+    Timing: rows are issued on a grid of ``row_interval`` cycles from
+    reset. A triangle is taken on a grid cycle when it is offered and the
+    previous triangle has no rows left to issue; its row 0 is issued in
+    that cycle, later rows on the grid cycles after. A row with visible
+    pixels is issued only when the span-start queue (``row_fifo`` entries,
+    counting the rows whose span starts are still being formed) has room,
+    from the cycle after the span unit takes one; its span start is
+    offered on ``o`` a cycle before
+    :func:`~arcshade.model.row_graph.row_latency` cycles after it was
+    issued. The span start is a run of the row graph
+    (:func:`~arcshade.model.row_graph.row_graph`) in a
+    :class:`~arcshade.hdl.scheduled_unit.ScheduledUnit`, modulo
+    ``row_interval``; the edges' recurrences and walkers, which carry from
+    row to row, are the unit's own registers.
 
     Parameters
     ----------
@@ -70,19 +75,27 @@ class RowUnit(wiring.Component):
         al = ArcLogic(m, cfg)
 
         # -- control -----------------------------------------------------
+        # rows are issued on the grid of the interval, where the row
+        # logic's modulo schedule may start a run (a triangle is taken on it
+        # too, with its row 0)
+        m.submodules.logic = logic = ScheduledUnit(
+            row_schedule(cfg, self.width, self.height), queue=cfg.timing.row_fifo,
+            latency=row_latency(cfg, self.width, self.height) - 1)  # then the span's first step
+        m.d.comb += [self.o.valid.eq(logic.o.valid), logic.o.ready.eq(self.o.ready)]
+        for name in logic.sched.graph.outputs:
+            m.d.comb += field_at(self.o.payload, name).eq(logic.o.payload[name])
         cur = Signal(layout, reset_less=True)  # read while `busy`
         busy = Signal()  # rows of `cur` remain
         r = Signal(unsigned(ROW_BITS))
-        cool = Signal(range(max(ir, 2)))  # cycles until the next take or issue
         take = Signal()
-        m.d.comb += take.eq(self.i.valid & ~busy & (cool == 0))
+        m.d.comb += take.eq(self.i.valid & ~busy & logic.on_grid)
         m.d.comb += self.i.ready.eq(take)
 
         tri = Signal(layout)  # the triangle of this cycle's row
         r_now = Signal(unsigned(ROW_BITS))
         m.d.comb += [tri.eq(Mux(take, self.i.payload, cur)), r_now.eq(Mux(take, 0, r))]
         has_row = Signal()
-        m.d.comb += has_row.eq((take & (self.i.payload.rows != 0)) | (busy & (cool == 0)))
+        m.d.comb += has_row.eq((take & (self.i.payload.rows != 0)) | (busy & logic.on_grid))
 
         # -- edge recurrences: per edge a ring of p (N, D) slots ----------
         ring_n = [[[Signal(signed(st.width), name=f"e{e}_s{k}_n{i}") for i in range(LANES)]
@@ -107,23 +120,20 @@ class RowUnit(wiring.Component):
                      node(m, Mux(take, self.i.payload.edges[e].walk.rem, walk[e][1])))
                     for e in range(3)]
 
-        # -- the row's arithmetic, in a block of its own (it changes only
-        # when the row does)
-        # the record comes `depth` cycles after its row is issued, when the
-        # queue's entry for it is due two cycles after that (its entries in
-        # block RAM), or one where the latency leaves no more
-        depth = max(cfg.timing.row_latency - 1 - RAM_LEAD, 0)
-        m.submodules.queue = queue = TimedQueue(span_start_layout(cfg), cfg.timing.row_fifo,
-                                                cfg.timing.row_latency - 1, free_on_read=False,
-                                                late=depth)
-        wiring.connect(m, queue.o, wiring.flipped(self.o))
-        m.submodules.logic = logic = RowLogic(cfg, self.width, depth)
-        m.d.comb += [logic.tri.eq(tri), logic.r.eq(r_now)]
-        m.d.comb += [logic.bounds[e].eq(walk_now[e][0]) for e in range(3)]
-        for e in range(3):
-            m.d.comb += [logic.edge_n[e][i].eq(now_n[e][0][i]) for i in range(LANES)]
-        # with no stages the record comes in the row's own cycle, with its write
-        m.d.comb += (queue.late_payload if depth else queue.i.payload).eq(logic.record)
+        # -- the row's arithmetic: a run of the row graph for each visible row
+        for name in logic.sched.graph.inputs:
+            kind, *path = name.split(".")
+            if kind == "r":
+                value = r_now
+            elif kind == "bound":
+                value = walk_now[int(path[0])][0]
+            elif kind == "edge_n":
+                value = now_n[int(path[0])][0][int(path[1])]
+            elif kind == "short_is_1":
+                continue  # below, with the row's flags
+            else:
+                value = field_at(tri, name)
+            m.d.comb += logic.i.payload[name].eq(value)
 
         # -- the row's flags: whether it shows a pixel, and which short edge
         # it uses. The issue handshake and the rings wait for them, so they
@@ -133,25 +143,21 @@ class RowUnit(wiring.Component):
         visible, short_is_1 = Signal(), Signal()
         first = Cat(self.i.payload.first_visible, self.i.payload.first_short_is_1)
         m.d.comb += Cat(visible, short_is_1).eq(Mux(take, first, flags))
-        m.d.comb += [logic.visible.eq(visible), logic.short_is_1.eq(short_is_1)]
+        m.d.comb += logic.i.payload.short_is_1.eq(short_is_1)
 
+        # a row without a visible pixel is issued without a run
         issue = Signal()
         m.d.comb += [
-            queue.i.valid.eq(has_row & visible),
-            issue.eq(has_row & (~visible | queue.i.ready)),
-            logic.valid.eq(issue),
+            logic.i.valid.eq(has_row & visible),
+            issue.eq(has_row & (~visible | logic.i.ready)),
         ]
 
         # -- state updates --------------------------------------------------
-        with m.If(cool != 0):
-            m.d.sync += cool.eq(cool - 1)
         with m.If(take):
             m.d.sync += cur.eq(self.i.payload)
-            with m.If(self.i.payload.rows == 0):
-                m.d.sync += cool.eq(0)
         with m.If(issue):
             last = r_now + 1 == tri.rows
-            m.d.sync += [r.eq(r_now + 1), busy.eq(~last), cool.eq(ir - 1)]
+            m.d.sync += [r.eq(r_now + 1), busy.eq(~last)]
         with m.Elif(take):
             m.d.sync += [r.eq(0), busy.eq(self.i.payload.rows != 0)]
 
@@ -234,132 +240,3 @@ class RowUnit(wiring.Component):
                     m.d.sync += [ring_d[e][k][i].eq(0) for i in range(LANES)]
                 m.d.sync += ring_j[e].eq(0)
         return m
-
-
-class RowLogic(wiring.Component):
-    """The arithmetic of one row: the raster's span, the active edges, the
-    offsets and the span start, in a pipeline of ``depth`` stages
-    (:func:`~arcshade.hdl.stages.pipelined`): ``record`` is that of the row
-    whose inputs came ``depth`` cycles before. Rows are issued (``valid``)
-    at least ``row_interval`` cycles apart, so stages that far apart share
-    their multipliers, and only the records of issued rows are right. The
-    row's flags (:func:`~arcshade.hdl.edge_walker.row_flags`) come with its
-    inputs: the row unit forms them a row ahead.
-
-    Parameters
-    ----------
-    cfg : PipelineConfig
-    width : the screen's
-    depth : the record's latency in cycles
-
-    Members
-    -------
-    tri : ``In(setup_layout(cfg))``; r : ``In(unsigned(ROW_BITS))`` the row
-    valid : ``In(1)`` the row is issued
-    bounds : ``In`` the three edge walkers' bounds at the row
-    edge_n : ``In`` the three edges' normals at the row
-    visible, short_is_1 : ``In(1)`` the row's flags
-    record : ``Out(span_start_layout(cfg))``, ``depth`` cycles later
-    """
-
-    def __init__(self, cfg: PipelineConfig, width: int, depth: int = 0):
-        self.cfg = cfg
-        self.width = width
-        self.depth = depth
-        st = state_format(cfg)
-        super().__init__({
-            "tri": In(setup_layout(cfg)),
-            "r": In(unsigned(ROW_BITS)),
-            "valid": In(1),
-            "bounds": In(data.ArrayLayout(walker_layout(cfg)["bound"].shape, 3)),
-            "edge_n": In(data.ArrayLayout(data.ArrayLayout(signed(st.width), LANES), 3)),
-            "visible": In(1),
-            "short_is_1": In(1),
-            "record": Out(span_start_layout(cfg)),
-        })
-
-    def elaborate(self, platform):
-        m = Module()
-        stages, record, _ = pipelined(self.row_logic, self.depth,
-                                      key=("rows", self.cfg, self.width),
-                                      interval=self.cfg.timing.row_interval, valid=self.valid)
-        m.submodules.stages = stages
-        m.d.comb += assign(self.record, record)
-        return m
-
-    def row_logic(self, m: Module) -> dict:
-        """The record's values, built into ``m``."""
-        cfg = self.cfg
-        f = cfg.formats
-        p = cfg.method.lookahead
-        s = f.subpixel_bits
-        al = ArcLogic(m, cfg)
-
-        tri = self.tri
-        walkers = [tri.edges[e].walk for e in range(3)]
-        bounds = [self.bounds[e] for e in range(3)]
-        w = self.width
-        visible, short_is_1 = self.visible, self.short_is_1
-        y = node(m, tri.first_row + self.r)
-        py = node(m, centre(y, s))
-        # -- the row's span ---------------------------------------------------
-        lo, hi = span_bounds(m, walkers, bounds)
-        x0 = node(m, Mux(lo < 0, 0, Mux(lo > w, w, lo)))
-        x1 = node(m, Mux(hi < 0, 0, Mux(hi > w, w, hi)))
-
-        def short_of(values):
-            return [node(m, Mux(short_is_1, values[1][i], values[2][i])) for i in range(LANES)]
-
-        long_left = tri.long_left
-        edge_n = [[Value.cast(self.edge_n[e][i]) for i in range(LANES)] for e in range(3)]
-        e_short_n = short_of(edge_n)
-        n_left = [node(m, Mux(long_left, edge_n[0][i], e_short_n[i])) for i in range(LANES)]
-        n_right = [node(m, Mux(long_left, e_short_n[i], edge_n[0][i])) for i in range(LANES)]
-
-        def edge_field(side_is_long, name):
-            e1, e2, e0 = tri.edges[1][name], tri.edges[2][name], tri.edges[0][name]
-            return node(m, Mux(side_is_long, e0, Mux(short_is_1, e1, e2)))
-
-        def g_at(side_is_long, px):
-            ax, ay = edge_field(side_is_long, "ax"), edge_field(side_is_long, "ay")
-            dx, dy = edge_field(side_is_long, "dx"), edge_field(side_is_long, "dy")
-            # a node per operation: the pipeline may cut between them
-            across, down = node(m, px - ax), node(m, py - ay)
-            g = node(m, node(m, dy * across) - node(m, dx * down))
-            return g, edge_field(side_is_long, "recip")
-
-        shift = OFFSET_RECIP_BITS - f.offset_frac
-        g_l, recip_l = g_at(long_left, centre(lo, s))
-        d_l = node(m, tiled_product(m, g_l, recip_l) >> shift)
-
-        # -- the span start -------------------------------------------------
-        if cfg.method.mode is Mode.PER_TRIANGLE:
-            k = scaled_of(tri.k, f.coef_bits)
-            d_s = al.short_offset(d_l, scaled_of(tri.inv_m, f.coef_bits))
-        else:
-            # the right offset only sizes the span's length: formed where it
-            # is read, so that no multiplier is shared with a dead product
-            g_r, recip_r = g_at(~long_left, centre(hi - 1, s))
-            d_r = node(m, tiled_product(m, node(m, -g_r), recip_r) >> shift)
-            length = node(m, ((hi - 1 - lo) << f.offset_frac) + d_l + d_r)
-            inv = al.scaled(Mux(length < 0, 0, length), -f.offset_frac).recip(m)
-            d_s = al.short_offset(d_l, inv)
-        if cfg.method.linear:  # the baselines: a straight line, no coefficient
-            k = al.no_coefficient()
-            n0, d1 = al.linear_start(n_left, n_right, d_s, inv.minimum_one())
-            if cfg.method.interpolation is Interpolation.GOURAUD:  # the intensity alone
-                n0, d1 = n0[:1], d1[:1]
-        else:
-            if cfg.method.mode is Mode.PER_SCANLINE:
-                k = al.arc_coefficient(al.chord_x(n_left, n_right), inv.minimum_one())
-            n0, d1 = al.arc_start(n_left, n_right, d_s, k, c=al.dot(n_left, n_right))
-        if cfg.projects_lanes:  # the span steps N.V, not N
-            words = cfg.effects.lane_words(f.normal).tolist()
-            n0, d1 = al.project(n0, words), al.project(d1, words)
-        c1, cp = al.recurrence_coefficients(k)
-        init, phase = al.prologue(n0, d1, c1)
-        return {
-            "tri": tri.tri, "y": y, "x": lo, "steps": Mux(visible, x1 - lo, 0),
-            "hidden": x0 - lo, "init": init, "phase": phase,
-            "coef": al.prepare(cp if p > 1 else c1),
-        }

@@ -123,6 +123,9 @@ class ScheduledUnit(wiring.Component):
     -------
     i : ``In(stream.Signature(StructLayout))``, a field per graph input
     o : ``Out(stream.Signature(StructLayout))``, a field per graph output
+    on_grid : ``Signal`` -- 1 in the cycles where a run may start (on the
+        interval's grid; every cycle without one): a producer that must
+        keep to the grid whether or not it starts a run reads it
     """
 
     def __init__(self, sched: Schedule, queue: int = 1, latency: int | None = None):
@@ -140,6 +143,7 @@ class ScheduledUnit(wiring.Component):
         self.out_layout = data.StructLayout({k: node_shape(n) for k, n in g.outputs.items()})
         super().__init__({"i": In(stream.Signature(self.in_layout)),
                           "o": Out(stream.Signature(self.out_layout))})
+        self.on_grid = Signal()
 
     def elaborate(self, platform):
         m = Module()
@@ -171,9 +175,10 @@ class ScheduledUnit(wiring.Component):
         if sched.ii:  # runs start on the interval's grid, overlapping
             grid = Signal(range(sched.ii))
             m.d.sync += grid.eq(Mux(grid == sched.ii - 1, 0, grid + 1))
-            m.d.comb += self.i.ready.eq((grid == 0) & room)
+            m.d.comb += self.on_grid.eq(grid == 0)
         else:  # one run at a time
-            m.d.comb += self.i.ready.eq(~busy & room)
+            m.d.comb += self.on_grid.eq(~busy)
+        m.d.comb += self.i.ready.eq(self.on_grid & room)
         m.d.sync += credits.eq(credits - take + leave)
         # (ready never waits for valid: a stream's producer may rely on it)
         m.d.comb += [take.eq(self.i.valid & self.i.ready), self.o.valid.eq(queue.r_rdy),

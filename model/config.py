@@ -177,9 +177,10 @@ class Timing:
     setup_queue : triangles in setup or set up and waiting for the row unit.
     row_interval : cycles between two rows leaving the row unit (its edge
         recurrences are loop-carried).
-    row_latency : from a row leaving the row unit's issue stage to its span
-        start values being ready.
-    row_fifo : depth of the queue of span starts in front of the span unit.
+    row_latency : from a row's issue to its span start's offer: 0 (the
+        default) for as many cycles as the row unit's schedule needs
+        (``model/row_graph.row_latency``), or a number at least that large.
+    row_fifo : span starts being formed or queued in front of the span unit.
     pixel_latency : from a span's first step to its first pixel at the output.
     """
 
@@ -190,8 +191,10 @@ class Timing:
     #: the default scene runs at 1.083 cycles a pixel, with 4 at 1.57
     setup_queue: int = 24
     row_interval: int = 2
-    row_latency: int = 16
-    row_fifo: int = 16
+    row_latency: int = 0
+    #: 96: the row unit's schedule takes about 140 cycles a row, so some 70
+    #: rows are in flight at a row every 2 cycles
+    row_fifo: int = 96
     pixel_latency: int = 4
 
 
@@ -228,7 +231,7 @@ class PipelineConfig:
             "timing.setup_interval": (t.setup_interval, 1, 10_000),
             "timing.setup_queue": (t.setup_queue, 1, 1024),
             "timing.row_interval": (t.row_interval, 1, 1000),
-            "timing.row_latency": (t.row_latency, 2, 1000),
+            "timing.row_latency": (t.row_latency, 0, 10_000),
             "timing.row_fifo": (t.row_fifo, 1, 1024),
             "timing.pixel_latency": (t.pixel_latency, 1, 1000),
         }

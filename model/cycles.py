@@ -11,12 +11,16 @@ and the model replays their hand-offs with ``o.ready`` held high:
   so a triangle is accepted only after the row unit has taken the one
   ``setup_queue`` places ahead, at the first grid cycle from the cycle
   after (setup of later triangles overlaps the rows of earlier ones).
-* **row unit** -- takes a set-up triangle when it has issued every row of the
-  previous one, then issues one row every ``row_interval`` cycles: every row
-  the triangle's edges walk, including rows above the screen or with no
-  visible pixel (those issue but are not queued). A row with visible pixels
-  waits for a free entry of the ``row_fifo``-deep span-start queue; its start
-  values are ready ``row_latency`` cycles after issue.
+* **row unit** -- issues rows on a grid of ``row_interval`` cycles (from
+  the first acceptance): it takes a set-up triangle on the first grid cycle
+  after it has issued every row of the previous one, with its row 0, then
+  issues a row on each grid cycle: every row the triangle's edges walk,
+  including rows above the screen or with no visible pixel (those issue
+  but are not queued). A row with visible pixels waits for one of the
+  ``row_fifo`` places of the span starts being formed or queued, free from
+  the cycle after the span unit takes one; its span's first step comes
+  ``row_latency`` cycles after issue at the earliest (:func:`pipeline_cycles`
+  takes the latency from the row unit's schedule).
 * **span unit** -- pops a row when its start values are ready and the
   previous span has finished, and steps one pixel per cycle from the first
   covered pixel (pixels off screen to the left are stepped, not output) to
@@ -119,11 +123,13 @@ def pipeline_cycles(frame: Frame, cfg) -> CycleReport:
     latency as its schedule gives it for the frame's screen
     (:func:`~arcshade.model.setup_graph.setup_latency`), and every pixel's
     :func:`output_latency`."""
+    from .row_graph import row_latency
     from .setup_graph import setup_latency
 
     r = frame.raster
     timing = dataclasses.replace(cfg.timing,
-                                 setup_cycles=setup_latency(cfg, r.width, r.height))
+                                 setup_cycles=setup_latency(cfg, r.width, r.height),
+                                 row_latency=row_latency(cfg, r.width, r.height))
     return cycle_model(frame, timing, output_latency(cfg))
 
 
@@ -136,6 +142,9 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
         raise ValueError("cycle_model: timing.setup_cycles unresolved (0); pipeline_cycles "
                          "takes it from the setup's schedule")
     ir, lr = timing.row_interval, timing.row_latency
+    if lr < 1:
+        raise ValueError("cycle_model: timing.row_latency unresolved (0); pipeline_cycles "
+                         "takes it from the row unit's schedule")
     depth, lp = timing.row_fifo, timing.pixel_latency + shade_latency
     r = frame.raster
     steps = frame.steps.tolist()
@@ -155,8 +164,9 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
             # the place triangle i - sq took is free from the cycle after
             setup_begin = max(setup_begin, taken[i - sq] + 1)
             setup_begin = -(-setup_begin // si) * si  # on the interval's grid
-        row_start = max(setup_begin + ls, row_end)
-        late_setup = setup_begin + ls > row_end  # the row unit waited for this triangle
+        ready = -(-(setup_begin + ls) // ir) * ir  # the first grid cycle with the record
+        row_start = max(ready, row_end)
+        late_setup = ready > row_end  # the row unit waited for this triangle
         taken.append(row_start)
         issue = row_start - ir
         for _ in range(n):
@@ -165,7 +175,9 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
             if s:
                 q = len(popped)
                 if q >= depth:
-                    issue = max(issue, popped[q - depth])
+                    # the place the row depth ahead took is free from the
+                    # cycle after the span unit took that row: its first step
+                    issue = max(issue, -(-popped[q - depth] // ir) * ir)
                 begin = max(issue + lr, span_free)
                 if begin > span_free and popped:  # the span unit waited (not at the start)
                     wait["setup" if late_setup else "rows"] += begin - span_free
@@ -174,7 +186,7 @@ def cycle_model(frame: Frame, timing: Timing, shade_latency: int = 0) -> CycleRe
                 popped.append(begin)
                 span_start[row] = begin
             row += 1
-        row_end = issue + ir if n else row_start + 1
+        row_end = issue + ir if n else row_start + ir
 
     prow, _, pstep = frame.pixel_rows()
     pixel_cycle = np.asarray(span_start, dtype=np.int64)[prow] + pstep + lp

@@ -114,6 +114,14 @@ class ArcGraph:
                                                                                self.rnd))
         return k, kp
 
+    def linear_start(self, na, nb, d: Node, inv: ScaledNode):
+        """First value and step of straight lines, as
+        :meth:`~arcshade.model.golden.FixedArith.linear_start`."""
+        step = [self.lane(inv.scale_fixed(self.lane(nb[i] - na[i], "difference"), self.rnd),
+                          "step") for i in range(len(na))]
+        return [self.lane(na[i] + (d * step[i]).shr(self.p, self.rnd), "value")
+                for i in range(len(na))], step
+
     # -- arc start -------------------------------------------------------------
     def arc_start(self, na, nb, d: Node, k: ScaledNode, c: Node | None = None):
         fs, p, rnd = self.fs, self.p, self.rnd
@@ -396,14 +404,6 @@ class SetupGraph(ArcGraph):
                   "walk": self.walker_start(a, b, y_first), "init": init, "phase": phase,
                   "coef": self.prepare(cp if cfg.method.lookahead > 1 else c1)}
         return fields, chord
-
-    def linear_start(self, na, nb, d: Node, inv: ScaledNode):
-        """First value and step of straight lines, as
-        :meth:`~arcshade.model.golden.FixedArith.linear_start`."""
-        step = [self.lane(inv.scale_fixed(self.lane(nb[i] - na[i], "difference"), self.rnd),
-                          "step") for i in range(len(na))]
-        return [self.lane(na[i] + (d * step[i]).shr(self.p, self.rnd), "value")
-                for i in range(len(na))], step
 
     def triangle(self, x, y, n) -> None:
         """Everything of the record but its edges, from the sorted vertices,

@@ -20,6 +20,7 @@ from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
 from arcshade.model.effects import EFFECT_CHOICES
 from arcshade.model.errors import InputError
 from arcshade.model.scenes import MAX_SCREEN, load_triangles
+from arcshade.model.row_graph import row_latency
 from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.examples import scene_path
 
@@ -210,8 +211,9 @@ def _cmd_run(args) -> int:
             raise InputError(f"--size: {size} is outside [8, {MAX_SCREEN}]")
         scene = default_scene(size)
     cfg = cfg if cfg is not None else PipelineConfig()
-    try:  # a setup latency below its schedule's, refused before anything runs
+    try:  # a setup or row latency below its schedule's, refused before anything runs
         setup_latency(cfg, scene.width, scene.height)
+        row_latency(cfg, scene.width, scene.height)
     except ConfigError as e:
         raise ConfigError(f"{args.config or args.scene}: {e}") from None
     progress = Progress(args.quiet)

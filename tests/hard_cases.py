@@ -40,7 +40,7 @@ CONFIGS = {
         method={"lookahead": 1}, timing={"row_interval": 1, "setup_interval": 3}), False),
     "wide": (PipelineConfig().replace(
         formats={"normal_frac": 18, "guard_bits": 10, "coef_bits": 24, "rounding": "convergent"},
-        method={"lookahead": 4}, timing={"row_fifo": 2, "setup_queue": 1}), False),
+        method={"lookahead": 4}, timing={"row_fifo": 24, "setup_queue": 1}), False),
     "per-scanline-corrected": (PipelineConfig().replace(
         method={"mode": "per-scanline", "setup": "corrected"}), False),
 }

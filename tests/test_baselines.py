@@ -27,6 +27,7 @@ from arcshade.model.pipeline import interpolate
 from arcshade.model.reference import angle_deg, classic_phong
 from arcshade.model.scene_file import default_scene
 from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.row_graph import row_latency
 from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.cli import main
 from hypothesis import given
@@ -186,7 +187,8 @@ def test_runs_of_the_baselines_report_their_errors(tmp_path):
     plan = rsqrt_plan(15, 23)
     cfg = PipelineConfig.load(_config(tmp_path, "phong"))
     frame = frame_of(default_scene(96))
-    timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 96, 96))
+    timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 96, 96),
+                                 row_latency=row_latency(cfg, 96, 96))
     without = cycle_model(frame, timing, output_latency(cfg) - plan.stages)
     assert pipeline_cycles(frame, cfg).total - without.total == plan.stages
 

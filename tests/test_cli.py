@@ -160,7 +160,7 @@ BAD_CONFIGS = [
     # the RTL's own registers: the setup's schedule, the span start's queue,
     # the span unit's output stage
     ("[timing]\nsetup_cycles = 1\n", "timing.setup_cycles = 1: the setup's schedule needs"),
-    ("[timing]\nrow_latency = 1\n", "timing.row_latency = 1 is outside [2, 1000]"),
+    ("[timing]\nrow_latency = 1\n", "timing.row_latency = 1: the row unit's schedule needs"),
     ("[timing]\npixel_latency = 0\n", "timing.pixel_latency = 0 is outside [1, 1000]"),
     ("[formats]\nguard = 3\n", "formats.guard: unknown key"),
     # the [effects] table a run derives from its scene (Effects.to_dict)

@@ -19,9 +19,10 @@ UP = np.array([0.0, 0.0, 1.0])
 
 
 def Timing(**changes) -> config.Timing:  # noqa: N802 (the class it stands for)
-    """The default timing with the hand counts' setup: a latency of 40,
-    4 triangles in it."""
-    return config.Timing(**{"setup_cycles": 40, "setup_queue": 4, **changes})
+    """The default timing with the hand counts' latencies: setup 40, 4
+    triangles in it; rows 16, 16 in flight or queued."""
+    return config.Timing(**{"setup_cycles": 40, "setup_queue": 4, "row_latency": 16,
+                            "row_fifo": 16, **changes})
 
 
 def frame(tris_px, width=64, height=16):

@@ -8,19 +8,14 @@ import itertools
 import numpy as np
 import pytest
 from amaranth.hdl import Signal
-from arcshade.hdl.edge_walker import (
-    _widths,
-    row_flags,
-    span_bounds,
-    walker_layout,
-    walker_next,
-)
+from arcshade.hdl.edge_walker import row_flags, walker_layout, walker_next
 from arcshade.hdl.fixed import fixed_shape
 from arcshade.model.config import PipelineConfig
 from arcshade.model.geometry import EDGE_ENDS
 from arcshade.model.opgraph import Graph, mux
 from arcshade.model.opgraph import evaluate as evaluate_graph
 from arcshade.model.raster import first_row, rasterise
+from arcshade.model.row_graph import span_bounds, walker_widths
 from arcshade.model.setup_graph import SetupGraph
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -66,10 +61,30 @@ def walker_starts(cfg: PipelineConfig, tris) -> dict:
     return {tuple(k.split(".")): v for k, v in evaluate_graph(g, inputs, check=True).items()}
 
 
+def spans(cfg: PipelineConfig, bounds, sides, width: int):
+    """The row graph's :func:`span_bounds` of walkers at ``bounds``
+    (``(R, 3)``) with ``sides`` (``(R, 3, 2)``, left and right flags):
+    ``lo, hi`` as ``(R,)`` arrays."""
+    g = Graph()
+    top = 1 << (walker_widths(cfg)[0] - 1)
+    walkers = [{"bound": g.input(f"b{e}", -top, top - 1), "left": g.input(f"l{e}", 0, 1),
+                "right": g.input(f"r{e}", 0, 1)} for e in range(3)]
+    lo, hi = span_bounds(cfg, walkers, width)
+    g.output("lo", lo)
+    g.output("hi", hi)
+    bounds, sides = np.asarray(bounds), np.asarray(sides)
+    inputs = {f"b{e}": bounds[:, e] for e in range(3)}
+    inputs |= {f"l{e}": sides[:, e, 0] for e in range(3)} | {f"r{e}": sides[:, e, 1]
+                                                                for e in range(3)}
+    out = evaluate_graph(g, inputs)
+    return out["lo"], out["hi"]
+
+
 def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
     """Each triangle's first ``ROWS`` rows from the walkers (the setup's, at
-    its first row, then stepped by the row unit's logic), against the
-    raster: the same ``[lo, hi)`` wherever either covers a pixel; and the
+    its first row, then stepped by the row unit's logic) and the row
+    graph's span of them, against the raster: the same ``[lo, hi)``
+    wherever the raster's row covers a pixel; and the
     row's flags (:func:`row_flags`): visible where the row is on the screen
     (``y >= 0``) and its interval, clipped to a screen ``SCREEN`` wide,
     holds a pixel, and short edge 1 where its centre is above the middle
@@ -84,7 +99,7 @@ def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
         state = [(w.bound, w.rem) for w in walkers]
         out = []
         for r in range(ROWS):
-            out += span_bounds(m, walkers, [b for b, _ in state])
+            out += [b for b, _ in state]
             out += row_flags(m, cfg, walkers, [b for b, _ in state], y_first + r, mid_y, SCREEN)
             state = [walker_next(m, w, *now) for w, now in zip(walkers, state, strict=True)]
         return out
@@ -101,12 +116,17 @@ def check_walked_rows(triangles, cfg: PipelineConfig = CFG):
         cases.append(case)
     results = evaluate(build, inputs, cases)
     one, half = 1 << s, (1 << s) >> 1
-    for v, case, got in zip(tris, cases, results, strict=True):
+    for i, (v, case, got) in enumerate(zip(tris, cases, results, strict=True)):
         ras = rasterise(v[None], 1 << 13, 1 << 13, s)
-        for r in range(min(ROWS, ras.lo.size)):
-            lo, hi, visible, short_is_1 = got[4 * r: 4 * r + 4]
-            if ras.hi[r] > ras.lo[r] or hi > lo:
-                assert (lo, hi) == (ras.lo[r], ras.hi[r]), (v.tolist(), r)
+        rows = min(ROWS, ras.lo.size)
+        if rows:
+            sides = [[(int(starts[(str(e), "left")][i]), int(starts[(str(e), "right")][i]))
+                      for e in range(3)] for _ in range(rows)]
+            los, his = spans(cfg, [got[5 * r: 5 * r + 3] for r in range(rows)], sides, 1 << 13)
+        for r in range(rows):
+            visible, short_is_1 = got[5 * r + 3: 5 * r + 5]
+            if ras.hi[r] > max(ras.lo[r], 0) and ras.lo[r] < 1 << 13:  # the graph's rows
+                assert (los[r], his[r]) == (ras.lo[r], ras.hi[r]), (v.tolist(), r)
             # the row's handshake: a screen row whose interval, clipped to
             # the screen, holds a pixel
             y = case["y_first"] + r
@@ -168,7 +188,7 @@ def test_walker_next_is_the_division_of_the_next_numerator():
     of ``n = bound d + rem`` and ``delta = step d + rem_step``, with bounds
     and steps at both ends of their widths (the carry at ``rem + rem_step
     == d`` included)."""
-    bound_bits, divisor_bits, step_bits = _widths(CFG)
+    bound_bits, divisor_bits, step_bits = walker_widths(CFG)
     wl = walker_layout(CFG)
     walker = Signal(wl)
     bound = Signal(wl["bound"].shape)

@@ -8,13 +8,12 @@ import dataclasses
 
 import numpy as np
 import pytest
-from amaranth.back import rtlil
-from arcshade.hdl.row_unit import RowUnit
 from arcshade.model.config import PipelineConfig
 from arcshade.model.cycles import cycle_model, pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
 from arcshade.model.scenes import ScreenTriangles
+from arcshade.model.row_graph import row_latency
 from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.cosim import compare, run_pysim
 
@@ -50,19 +49,12 @@ def test_pipeline_bit_and_cycle_exact(name, tmp_path):
         assert frame.steps.max() >= 1024
 
 
-@pytest.mark.parametrize("timing", [
-    {"row_latency": 2},  # no stages: the row queue's entries in registers
-    {"row_latency": 3},  # no stages, the row queue's entries in block RAM
-    {"row_latency": 4, "setup_cycles": 3}])  # the setup's outputs held 3 cycles more
-def test_the_least_latencies_are_bit_and_cycle_exact(timing, tmp_path):
-    """At the least latencies the configuration allows, the row unit's
-    logic has no stages, or one, and its queue keeps the entries in
-    registers where the payload comes a cycle before it is due, in block
-    RAM where it comes two (``TimedQueue``); a setup latency beyond its
-    schedule's holds the records that much longer."""
+def test_latencies_beyond_the_schedules_are_bit_and_cycle_exact(tmp_path):
+    """A setup or row latency beyond its schedule's holds the records that
+    much longer, in registers after the schedule's last cycle."""
     cfg = CONFIGS["narrow"][0]
-    if "setup_cycles" in timing:  # so many cycles beyond the schedule's
-        timing = timing | {"setup_cycles": setup_latency(cfg, 64, 28) + timing["setup_cycles"]}
+    timing = {"setup_cycles": setup_latency(cfg, 64, 28) + 3,
+              "row_latency": row_latency(cfg, 64, 28) + 2}
     check(cfg.replace(timing=timing), stream(64, 28, False, seed=2, count=4), tmp_path)
 
 
@@ -173,17 +165,9 @@ def test_pipeline_with_shading_bit_and_cycle_exact(kind, tmp_path):
     and the shading unit's latency is in the cycle model."""
     cfg = PipelineConfig().replace(effects=_effects(kind), method={"lookahead": 2})
     frame, res = check(cfg, stream(64, 28, False, seed=5, count=4), tmp_path)
-    timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 64, 28))
+    timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 64, 28),
+                                 row_latency=row_latency(cfg, 64, 28))
     assert res.cycles_model == cycle_model(frame, timing).total + cfg.effects.shade_latency
-
-
-def test_short_latencies_share_multipliers_without_loops():
-    """Few stages crowd products that read each other's results into
-    neighbouring stages; those sharing a multiplier must not feed each
-    other, or the design has a combinational loop (which ``rtlil``
-    refuses)."""
-    cfg = PipelineConfig().replace(timing={"row_latency": 6})
-    rtlil.convert(RowUnit(cfg, 64, 4))
 
 
 def test_a_reset_mid_stream_leaves_nothing_behind():
