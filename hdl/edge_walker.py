@@ -30,7 +30,7 @@ from arcshade.model.config import PipelineConfig
 from arcshade.model.raster import centre
 from arcshade.model.row_graph import walker_widths
 
-from .fixed import fixed_shape, node
+from .fixed import node
 
 __all__ = ["walker_layout", "walker_next", "covers_screen", "row_flags"]
 

@@ -19,8 +19,8 @@ from pathlib import Path
 from arcshade.model.config import ConfigError, Interpolation, PipelineConfig
 from arcshade.model.effects import EFFECT_CHOICES
 from arcshade.model.errors import InputError
-from arcshade.model.scenes import MAX_SCREEN, load_triangles
 from arcshade.model.row_graph import row_latency
+from arcshade.model.scenes import MAX_SCREEN, load_triangles
 from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.examples import scene_path
 

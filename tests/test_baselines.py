@@ -25,9 +25,9 @@ from arcshade.model.normalise import (
 )
 from arcshade.model.pipeline import interpolate
 from arcshade.model.reference import angle_deg, classic_phong
+from arcshade.model.row_graph import row_latency
 from arcshade.model.scene_file import default_scene
 from arcshade.model.scenes import ScreenTriangles
-from arcshade.model.row_graph import row_latency
 from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.cli import main
 from hypothesis import given

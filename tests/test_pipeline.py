@@ -12,8 +12,8 @@ from arcshade.model.config import PipelineConfig
 from arcshade.model.cycles import cycle_model, pipeline_cycles
 from arcshade.model.geometry import Frame
 from arcshade.model.golden import golden
-from arcshade.model.scenes import ScreenTriangles
 from arcshade.model.row_graph import row_latency
+from arcshade.model.scenes import ScreenTriangles
 from arcshade.model.setup_graph import setup_latency
 from arcshade.sim.cosim import compare, run_pysim
 
