@@ -44,7 +44,7 @@ DESIGNS = {
     "arc, wide": {
         "formats": {"normal_frac": 18, "guard_bits": 10, "coef_bits": 24,
                     "rounding": "convergent"},
-        "method": {"lookahead": 4}, "timing": {"row_fifo": 24, "setup_queue": 1}},
+        "method": {"lookahead": 4}, "timing": {"row_fifo": 24, "setup_queue": 3}},
 }
 
 #: the harness rate the simulator benchmark aims at

@@ -53,9 +53,7 @@ def dsp_chunks(v) -> list:
 
 def tiled_product(m: Module, a, b) -> Value:
     """``a * b`` as a node per pair of :func:`dsp_chunks` (one MULT18X18D
-    each, as yosys would split it) and a node that sums them: a pipeline
-    (:mod:`arcshade.hdl.stages`) may cut between the multipliers and the
-    adders joining them."""
+    each, as yosys would split it) and a node that sums them."""
     a, b = Value.cast(a), Value.cast(b)
     tiles = [node(m, x * y) << (ox + oy) for x, ox in dsp_chunks(a) for y, oy in dsp_chunks(b)]
     return node(m, sum(tiles), signed(len(a) + len(b)) if a.shape().signed or b.shape().signed

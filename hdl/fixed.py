@@ -26,8 +26,6 @@ from amaranth.hdl import (
 )
 from arcshade.model.fixed import FixedFormat, Overflow, Rounding
 
-from .stages import active
-
 __all__ = ["WORD_BITS", "node", "fixed_shape", "shift_round", "add_shift_round", "ShiftAmount",
            "shift_left", "resize", "fit", "FixedFormat", "Overflow", "Rounding"]
 
@@ -52,9 +50,6 @@ def node(m: Module, expr, shape=None, name=None) -> Signal:
             shape = signed(WORD_BITS) if shape.signed else unsigned(WORD_BITS)
     if name is None:
         name = _caller_name()
-    stages = active()
-    if stages is not None:  # a pipelined block: the node goes into its stage
-        return stages.node(m, expr, shape, name)
     s = Signal(shape, name=name)
     m.d.comb += s.eq(expr)
     return s

@@ -26,9 +26,14 @@ from arcshade.model.schedule import (
 
 from .fixed import resize, shift_round
 from .scaled import bit_length
-from .timed_queue import MEMORY_BITS
 
-__all__ = ["ScheduledUnit", "node_shape"]
+__all__ = ["ScheduledUnit", "node_shape", "MEMORY_BITS"]
+
+#: the widest memory word: the Amaranth simulator compiles a write of a
+#: word much wider (3 000 bits) into an expression too deep for Python, so
+#: wider entries are kept in several memories side by side (as block RAMs,
+#: 36 bits wide, would hold them anyway)
+MEMORY_BITS = 1024
 
 
 def node_shape(n: Node) -> Shape:
@@ -66,9 +71,9 @@ class _OneEntry(wiring.Component):
 
 class _Queue(wiring.Component):
     """:class:`~amaranth.lib.fifo.SyncFIFO`'s ports on memories of at most
-    :data:`~arcshade.hdl.timed_queue.MEMORY_BITS` bits a word side by side
-    (as the flow maps them to block RAM, and as the simulator compiles
-    them), or on one register for one entry."""
+    :data:`MEMORY_BITS` bits a word side by side (as the flow maps them to
+    block RAM, and as the simulator compiles them), or on one register for
+    one entry."""
 
     def __init__(self, width: int, depth: int):
         self.width, self.depth = width, depth

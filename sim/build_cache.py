@@ -25,7 +25,7 @@ from arcshade.model.config import PipelineConfig
 
 from arcshade import __version__
 
-__all__ = ["cache_root", "config_key", "cached_dir", "cached_verilog", "KeptBudgets"]
+__all__ = ["cache_root", "config_key", "cached_dir", "cached_verilog"]
 
 
 def cache_root() -> Path:
@@ -107,40 +107,3 @@ def cached_verilog(cfg: PipelineConfig, width: int, height: int, progress=None) 
         (d / f"{TOP}.v").write_text(generate(cfg, width, height), encoding="utf-8")
 
     return cached_dir("verilog", config_key(cfg, width, height), build) / f"{TOP}.v"
-
-
-class KeptBudgets:
-    """The budgets that :func:`arcshade.hdl.stages.pipelined` found, kept in
-    the cache (``budgets/``, one small file per block, keyed by the block's
-    text and the RTL's source): a new process then builds a block once,
-    where finding its budget takes several trial builds (most of the time it
-    takes to elaborate the pipeline)."""
-
-    def _path(self, text: str) -> Path:
-        key = hashlib.sha256((_source_digest() + text).encode()).hexdigest()[:16]
-        return cache_root() / "budgets" / f"{key}.json"
-
-    def get(self, text: str):
-        try:
-            budget, per_stage = json.loads(self._path(text).read_text())
-        except (OSError, ValueError, TypeError):
-            return None  # not kept yet, or unreadable: search again
-        return float(budget), float(per_stage)
-
-    def __setitem__(self, text: str, value) -> None:
-        path = self._path(text)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", dir=path.parent)
-        with os.fdopen(fd, "w") as f:
-            json.dump([float(v) for v in value], f)  # inf is written as Infinity
-        os.replace(tmp, path)  # whole or not at all, for concurrent writers
-
-
-def _keep_budgets() -> None:
-    from arcshade.hdl import stages
-
-    if stages.kept_budgets is None:
-        stages.kept_budgets = KeptBudgets()
-
-
-_keep_budgets()

@@ -32,6 +32,8 @@ __all__ = ["BLOCKS", "DEVICE", "ROUTERS", "SynthError", "DoesNotFit", "synthesis
 DEVICE = {"family": "ECP5", "part": "LFE5U-85F", "package": "CABGA381", "nextpnr": "--85k"}
 #: the device's 18 x 18 multipliers (nextpnr's utilisation report: 156 MULT18X18D)
 DEVICE_MULTIPLIERS = 156
+#: the blocks of the pipeline, whose multipliers are all of its own
+PIPELINE_BLOCKS = ("setup", "rows", "pixels")
 #: the device's logic cells (nextpnr's utilisation report: 83 640 TRELLIS_COMB): a
 #: LUT4 takes one, a CCU2C (two bits of a carry chain) two
 DEVICE_LOGIC_CELLS = 83640
@@ -640,8 +642,7 @@ def _does_not_fit(cfg, width, height, block, demand, say) -> str:
     """The refusal's one line."""
     where = ""
     if block == "pipeline":  # say which blocks take them: the queues have no multiplies
-        parts = {b: multiplier_demand(cfg, width, height, b, say)
-                 for b in ("setup", "rows", "pixels")}
+        parts = {b: multiplier_demand(cfg, width, height, b, say) for b in PIPELINE_BLOCKS}
         where = " (" + ", ".join(f"{BLOCK_NAMES[b]} {n}" for b, n in parts.items()) + ")"
     return (f"the {_maps(block)} to {demand} MULT18X18D before yosys's "
             f"resource sharing{where}; the {DEVICE['part']} has {DEVICE_MULTIPLIERS}, so it "
@@ -726,6 +727,10 @@ def multiplier_demand(cfg: PipelineConfig, width: int, height: int, block: str =
     minute for the pipeline, where the whole flow takes hours. Counted
     before :func:`synthesise` runs the flow, to refuse a design the device
     cannot hold. Counted on the block alone: the pin harness the flow wraps
-    it in (:class:`SerialHarness`) multiplies nothing."""
+    it in (:class:`SerialHarness`) multiplies nothing. The pipeline's is the
+    sum of its blocks' (the queues and wiring between them multiply
+    nothing), each counted once."""
+    if block == "pipeline":
+        return sum(multiplier_demand(cfg, width, height, b, say) for b in PIPELINE_BLOCKS)
     design = _block_stat(cfg, width, height, block, DEMAND_FLOW, "multiplier count", say)
     return int(design.get("num_cells_by_type", {}).get("$__MUL18X18", 0))

@@ -30,17 +30,17 @@ def stream(width, height, long_span, seed, count):
 
 CONFIGS = {
     "default": (PipelineConfig(), True),
-    # a triangle every 2 cycles: the setup forms its three edges at once
-    # (the others share one edge datapath over three cycles)
+    # a triangle every 6 cycles: the setup's schedule on twice the
+    # default's units
     "direct": (PipelineConfig().replace(method={"form": "direct"},
-                                        timing={"setup_interval": 2}), True),
+                                        timing={"setup_interval": 6}), True),
     "narrow": (PipelineConfig().replace(
         formats={"normal_frac": 9, "guard_bits": 3, "diff_guard_bits": 2, "coef_bits": 12,
                  "offset_frac": 6, "rounding": "truncate"},
         method={"lookahead": 1}, timing={"row_interval": 1, "setup_interval": 3}), False),
     "wide": (PipelineConfig().replace(
         formats={"normal_frac": 18, "guard_bits": 10, "coef_bits": 24, "rounding": "convergent"},
-        method={"lookahead": 4}, timing={"row_fifo": 24, "setup_queue": 1}), False),
+        method={"lookahead": 4}, timing={"row_fifo": 24, "setup_queue": 3}), False),
     "per-scanline-corrected": (PipelineConfig().replace(
         method={"mode": "per-scanline", "setup": "corrected"}), False),
 }

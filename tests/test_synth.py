@@ -155,10 +155,20 @@ def test_bad_synth_arguments_are_refused(args, message, tmp_path, capsys):
 
 def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, capsys,
                                                                        monkeypatch):
-    """The wide pipeline's setup and row unit need more multipliers than the
-    LFE5U-85F has: refused in one line, naming each block's share, before
-    yosys maps anything, and without outputs."""
+    """A pipeline whose blocks need more multipliers than the LFE5U-85F has
+    is refused in one line, naming each block's share, before the flow,
+    and without outputs. (The blocks' counts, yosys's own mapping, are
+    stubbed: ``test_the_setups_multipliers_are_its_schedules_units`` checks
+    a block's count, and a whole wide pipeline takes yosys many minutes.)"""
     monkeypatch.setattr(synth, "run_flow", _no_flow)
+    shares = {"setup": 120, "rows": 60, "pixels": 12}
+    counted = []
+
+    def block_count(cfg, width, height, block, design_flow, what, say):
+        counted.append(block)
+        return {"num_cells_by_type": {"$__MUL18X18": shares[block]}}
+
+    monkeypatch.setattr(synth, "_block_stat", block_count)
     (tmp_path / "wide.toml").write_text(toml_of(CONFIGS["wide"][0]))
     assert main(["synth", "--config", str(tmp_path / "wide.toml"), "--width", "64",
                  "--height", "32", "--out", str(tmp_path / "o"), "-q"]) == 2
@@ -167,18 +177,16 @@ def test_a_pipeline_the_device_cannot_hold_is_refused_before_the_flow(tmp_path, 
                 r"\(triangle setup (\d+), row unit (\d+), pixel units (\d+)\); the LFE5U-85F "
                 r"has 156, so it cannot be placed unless yosys's share pass merges (\d+) of them")
     total, *parts, over = map(int, m.groups())
-    # observed, not guaranteed (flattened, a block can lose logic to its
-    # neighbour's constants): the queues between the blocks multiply nothing
-    assert total == sum(parts) == synth.DEVICE_MULTIPLIERS + over
-    assert parts[2] == 12  # the span unit's three lanes in the wide formats (6 by default)
+    assert parts == [120, 60, 12] and total == 192 and over == 192 - synth.DEVICE_MULTIPLIERS
+    assert sorted(set(counted)) == sorted(shares)  # each block counted, not the flow
     assert not (tmp_path / "o").exists()
 
 
 def test_the_default_pipeline_s_multipliers_fit_the_device():
-    """The default's ``setup_interval`` of 12 lets the setup's stages four
-    cycles apart share their multipliers: the whole pipeline maps to no
-    more MULT18X18D than the LFE5U-85F has, so ``arcshade synth`` with no
-    arguments goes on to the flow (at ``setup_interval`` 8: 182)."""
+    """At the default intervals the setup's and the row unit's schedules
+    share their multipliers: the whole pipeline maps to no more MULT18X18D
+    than the LFE5U-85F has, so ``arcshade synth`` with no arguments goes on
+    to the flow."""
     default = PipelineConfig()
     assert default.timing.setup_interval == 12
     assert synth.multiplier_demand(default, 64, 32) <= synth.DEVICE_MULTIPLIERS
@@ -196,53 +204,6 @@ def test_word_level_count_of_a_block_with_registers_of_constants():
     assert rows["cells"] == sum(rows["by_type"].values())
 
 
-#: product shapes (width, signed) x (width, signed) around the pieces' edges
-PRODUCT_SHAPES = [((18, 1), (18, 1)), ((19, 1), (18, 1)), ((20, 1), (20, 1)),
-                  ((18, 0), (18, 1)), ((19, 0), (18, 1)), ((18, 0), (18, 0)), ((19, 0), (19, 0)),
-                  ((17, 0), (17, 1)), ((35, 1), (35, 1)), ((36, 1), (18, 1)), ((37, 1), (18, 1)),
-                  ((36, 0), (36, 0)), ((27, 0), (27, 0)), ((25, 1), (25, 1)), ((27, 1), (25, 1)),
-                  ((44, 1), (18, 1)), ((54, 1), (18, 1)), ((55, 1), (18, 1)), ((64, 1), (19, 1)),
-                  ((36, 1), (1, 0)), ((18, 1), (2, 1)), ((18, 0), (2, 0)), ((18, 0), (1, 0))]
-#: an operand times a constant: by a power of two, a shift
-PRODUCT_CONSTANTS = [((36, 1), (5, None)), ((36, 1), (16, None)),
-                     ((36, 1), (-77, None)), ((20, 0), (12345, None))]
-
-
-def test_multiplier_tiles_is_yosys_own_count(tmp_path):
-    """``multiplier_tiles``, which sizes the multipliers that stages share,
-    against yosys itself: each product shape alone in a module, mapped by
-    the multiplier steps of ``synth_ecp5``, gives as many MULT18X18D as the
-    estimate says."""
-    from amaranth.back import verilog
-    from amaranth.hdl import Const, Module, Signal, signed, unsigned
-    from arcshade.hdl.stages import multiplier_tiles
-
-    sources, want = [], {}
-    for k, shapes in enumerate(PRODUCT_SHAPES + PRODUCT_CONSTANTS):
-        a, b = (Signal(signed(w) if sg else unsigned(w), name=n) if sg is not None
-                else Const(w) for (w, sg), n in zip(shapes, "ab", strict=True))
-        y = Signal(len(a) + len(b) + 1, name="y")
-        m = Module()
-        m.d.comb += y.eq(a * b)
-        ports = [v for v in (a, b, y) if isinstance(v, Signal)]
-        sources.append(verilog.convert(m, ports=ports, name=f"p{k}", emit_src=False))
-        want[f"p{k}"] = multiplier_tiles(a * b)
-    # one yosys run, a design of its own for each module
-    script = []
-    for k, source in enumerate(sources):
-        (tmp_path / f"p{k}.v").write_text(source)
-        script.append(f"design -reset; read_verilog p{k}.v; {synth.DEMAND_FLOW}; "
-                      f"tee -q -o p{k}.json stat -json")
-    synth._run(synth._tool("yosys") + ["-q", "-p", "; ".join(script)], tmp_path,
-               tmp_path / "log", "yosys")
-    got = {}
-    for name in want:
-        (stat,) = json.loads((tmp_path / f"{name}.json").read_text())["modules"].values()
-        got[name] = stat.get("num_cells_by_type", {}).get("$__MUL18X18", 0)
-    assert got == want
-    assert sorted(set(want.values())) == [0, 1, 2, 3, 4]
-
-
 def test_the_setups_multipliers_are_its_schedules_units():
     """yosys maps the setup to the MULT18X18D its schedule binds (each
     multiplier class's units times their tiles), and half the interval
@@ -254,19 +215,6 @@ def test_the_setups_multipliers_are_its_schedules_units():
     assert synth.multiplier_demand(narrow, 64, 32, "setup") == tiles
     faster = narrow.replace(timing={"setup_interval": 1})
     assert setup_schedule(faster, 64, 32).multiplier_tiles > tiles
-
-
-def test_stages_a_row_interval_apart_share_their_multipliers():
-    """A row every 2 cycles: the row unit's stages share multipliers in
-    pairs, and it maps to at most four fifths of the MULT18X18D that a row
-    every cycle needs (86 against 118 at 256 x 256), for the same words. (A
-    row every cycle also drops the register of the rings' loop multiply,
-    outside the stages: the same multipliers.)"""
-    cfg = PipelineConfig()
-    assert cfg.timing.row_interval == 2
-    shared = synth.multiplier_demand(cfg, 64, 32, "rows")
-    alone = synth.multiplier_demand(cfg.replace(timing={"row_interval": 1}), 64, 32, "rows")
-    assert 0 < 5 * shared <= 4 * alone
 
 
 def forbid_nextpnr_on_the_design(monkeypatch) -> None:
@@ -410,25 +358,6 @@ def test_a_tool_failure_is_one_line_naming_its_pass_and_error(tmp_path, monkeypa
     assert "\n" not in message
     assert message.startswith("yosys failed in its TECHMAP pass: call stack exhausted (log ")
     assert (tmp_path / "cache" / "synth" / "failed-design.yosys.log").exists()
-
-
-def test_a_queue_whose_payload_comes_early_maps_to_block_ram_alone(tmp_path):
-    """The default row unit's span-start queue (16 entries of 604 bits, each
-    payload written two cycles before it is due) maps to the ``DP16KD`` that
-    its words need, 36 bits each, and next to no logic: yosys adds none for a
-    read of the slot written in the same cycle. In registers, the same
-    queue mapped to 16 143 LUT4 and 9 752 flip-flops."""
-    from amaranth.back import verilog
-    from amaranth.hdl import unsigned
-    from arcshade.hdl.timed_queue import TimedQueue
-
-    queue = TimedQueue(unsigned(604), 16, 15, False, late=13)
-    (tmp_path / "top.v").write_text(verilog.convert(queue, name="top", emit_src=False))
-    synth._yosys(tmp_path / "top.v", "top", tmp_path, abc9=True)
-    cells = synth._cells(json.loads((tmp_path / "top.stat.json").read_text()))
-    assert cells["bram"] == -(-604 // 36)
-    # the pointers, counts and the `wrote` and slot chains: 84 flip-flops
-    assert cells["lut4"] < 100 and cells["ff"] < 150
 
 
 def test_a_mapped_design_over_the_device_block_ram_is_refused_without_nextpnr(
