@@ -53,6 +53,17 @@ def test_one_triangle():
     assert c.span_busy == 8 and c.hidden_steps == 0 and c.rows_issued == 2
 
 
+def test_rows_are_issued_on_the_row_intervals_grid():
+    # setup 0..41: the record is offered at 41, an odd cycle, and the row
+    # unit takes it on the next grid cycle of row_interval 2, 42: its rows
+    # are two cycles later than with a setup of 40 (pixels 62..69, not 60..67)
+    c = cycle_model(frame([WEDGE]), Timing(setup_cycles=41))
+    assert c.pixel_cycle.tolist() == [62, 63, 64, 65, 66, 67, 68, 69]
+    # with a row every cycle there is no grid: offered at 41, taken at 41
+    c = cycle_model(frame([WEDGE]), Timing(setup_cycles=41, row_interval=1))
+    assert c.pixel_cycle[0] == 41 + 16 + 4
+
+
 def test_two_triangles_overlap_setup_with_rows():
     # the second triangle enters setup at 12 and is ready at 52; its row 0
     # is issued then and starts at 68 (52 + 16), four cycles after the first
