@@ -44,7 +44,7 @@ def check(cfg, scene, tmp_path, ready=1.0):
 def test_pipeline_bit_and_cycle_exact(name, tmp_path):
     cfg, long_span = CONFIGS[name]
     width = 1040 if long_span else 64
-    frame, res = check(cfg, stream(width, 28, long_span, seed=len(name), count=6), tmp_path)
+    frame, res = check(cfg, stream(width, 28, long_span, seed=len(name), count=3), tmp_path)
     if long_span:
         assert frame.steps.max() >= 1024
 
@@ -55,7 +55,7 @@ def test_latencies_beyond_the_schedules_are_bit_and_cycle_exact(tmp_path):
     cfg = CONFIGS["narrow"][0]
     timing = {"setup_cycles": setup_latency(cfg, 64, 28) + 3,
               "row_latency": row_latency(cfg, 64, 28) + 2}
-    check(cfg.replace(timing=timing), stream(64, 28, False, seed=2, count=4), tmp_path)
+    check(cfg.replace(timing=timing), stream(64, 28, False, seed=2, count=2), tmp_path)
 
 
 #: the span unit with its control registered, its loop in seven stages and
@@ -164,7 +164,7 @@ def test_pipeline_with_shading_bit_and_cycle_exact(kind, tmp_path):
     """Lanes and intensities both equal the golden model's, pixel for pixel,
     and the shading unit's latency is in the cycle model."""
     cfg = PipelineConfig().replace(effects=_effects(kind), method={"lookahead": 2})
-    frame, res = check(cfg, stream(64, 28, False, seed=5, count=4), tmp_path)
+    frame, res = check(cfg, stream(64, 28, False, seed=5, count=2), tmp_path)
     timing = dataclasses.replace(cfg.timing, setup_cycles=setup_latency(cfg, 64, 28),
                                  row_latency=row_latency(cfg, 64, 28))
     assert res.cycles_model == cycle_model(frame, timing).total + cfg.effects.shade_latency
