@@ -139,10 +139,12 @@ def test_cli_reports_the_rtl_comparison(sim, tmp_path):
     rep = json.loads((out / "report.json").read_text())
     assert rep["sim"] == {"name": sim, "cycle_exact": True}
     assert rep["bit_exact"] is True and rep["mismatches"]["count"] == 0
-    # the run shades the stream's default light: the shading unit's stages
-    # come on top of the interpolation's cycles
+    # the run shades the stream's default light: its cycles are those of
+    # the shaded pipeline (the span starts projected onto the light's lane,
+    # on the row unit's schedule for that, and the shading unit's stages)
     assert rep["effects"]["shade_latency"] > 0
-    assert rep["cycles"]["total"] == cyc.total + rep["effects"]["shade_latency"]
+    shaded = prepared(name, seed=8, count=5, cases=cases, shaded=True)[-1]
+    assert rep["cycles"]["total"] == shaded.total
     with np.load(out / "pixels.npz") as px:
         assert len(px["x"]) == len(expected_pixels(frame, gold))
 
