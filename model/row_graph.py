@@ -14,9 +14,19 @@ from __future__ import annotations
 
 import functools
 
-from .config import OFFSET_RECIP_BITS, ConfigError, Interpolation, Mode, PipelineConfig
+from .config import OFFSET_RECIP_BITS, Interpolation, Mode, PipelineConfig
 from .opgraph import Graph, Node, ScaledNode, clip, maximum, minimum, mux
-from .setup_graph import LANES, ROW_BITS, ArcGraph, _and, _centre, _not, _or, setup_schedule
+from .setup_graph import (
+    LANES,
+    ROW_BITS,
+    ArcGraph,
+    _and,
+    _centre,
+    _not,
+    _or,
+    configured_latency,
+    setup_schedule,
+)
 
 __all__ = ["row_graph", "row_inputs", "row_schedule", "row_latency", "span_bounds",
            "walker_widths", "FAR"]
@@ -101,9 +111,6 @@ class RowGraph(ArcGraph):
         self.width = width
         self.s = cfg.formats.subpixel_bits
         self.x = {n: g.input(n, lo, hi) for n, (lo, hi) in row_inputs(cfg, width, height).items()}
-
-    def field(self, name: str) -> Node:
-        return self.x[name]
 
     def edge(self, side_is_long: Node, short_is_1: Node, name: str) -> Node:
         """Field ``name`` of the long edge, or of the row's short edge."""
@@ -225,9 +232,5 @@ def row_latency(cfg: PipelineConfig, width: int, height: int) -> int:
     (the span unit takes a span start the cycle it is offered and steps
     from the next): ``timing.row_latency`` where it is set (at least what
     the schedule needs), else the schedule's own latency and that cycle."""
-    need = row_schedule(cfg, width, height).length + 2
-    given = cfg.timing.row_latency
-    if given and given < need:
-        raise ConfigError(f"timing.row_latency = {given}: the row unit's schedule needs {need} "
-                          "cycles for this configuration (0: as many as it needs)")
-    return given or need
+    return configured_latency("row_latency", cfg.timing.row_latency,
+                              row_schedule(cfg, width, height).length + 2, "the row unit's")

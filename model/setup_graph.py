@@ -528,9 +528,14 @@ def setup_latency(cfg: PipelineConfig, width: int, height: int) -> int:
     """Cycles from a triangle's acceptance to its setup record's offer:
     ``timing.setup_cycles`` where it is set (at least what the schedule
     needs), else the schedule's own latency."""
-    need = setup_schedule(cfg, width, height).length + 1
-    given = cfg.timing.setup_cycles
+    return configured_latency("setup_cycles", cfg.timing.setup_cycles,
+                              setup_schedule(cfg, width, height).length + 1, "the setup's")
+
+
+def configured_latency(key: str, given: int, need: int, whose: str) -> int:
+    """A unit's latency: ``timing.<key>`` where it is set (``given``, at
+    least the ``need`` of its schedule, else refused), else ``need``."""
     if given and given < need:
-        raise ConfigError(f"timing.setup_cycles = {given}: the setup's schedule needs {need} "
+        raise ConfigError(f"timing.{key} = {given}: {whose} schedule needs {need} "
                           "cycles for this configuration (0: as many as it needs)")
     return given or need
